@@ -132,11 +132,13 @@ int main(void)
             EVS_CHECK(is_num(real, "path_per_s") && is_num(real, "diff_energy") &&
                       is_num(real, "nn_dist") && is_num(real, "residual"));
             json_t *ss = json_object_get(c, "systems");
-            EVS_CHECK(json_object_size(ss) == 7);
+            EVS_CHECK(json_object_size(ss) == 9);
         }
         json_t *sys = json_object_get(root, "systems");
-        EVS_CHECK(json_array_size(sys) == 7); /* 3 alphas + VWS, linear, PWB, mean-viseme */
-        static const char *names[] = {"VWS", "linear", "PWB", "mean-viseme"};
+        /* 3 alphas + VWS, linear, PWB, mean-viseme and the two ablations */
+        EVS_CHECK(json_array_size(sys) == 9);
+        static const char *names[] = {"VWS",         "linear",         "PWB",
+                                      "mean-viseme", "raw appearance", "no context"};
         for (size_t s = 0; s < json_array_size(sys); s++) {
             json_t *o2 = json_array_get(sys, s);
             for (int k = 0; k < NSF; k++)

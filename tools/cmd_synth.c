@@ -97,7 +97,8 @@ static int run(int argc, char **argv)
     EvsSynthOpts o;
     evs_synth_opts_default(&o);
     double alpha = 0, fps = 0, beta = 2;
-    int knn = -1, crf = 18, no_sel = 0, linear = 0, no_blend = 0;
+    int knn = -1, crf = 18, no_sel = 0, linear = 0, no_blend = 0, raw_app = 0, no_ctx = 0,
+        ctx_min = EVS_SYNTH_CTX_MIN;
     const EvsOption opts[] = {
         {"output", 'o', EVS_OPT_STRING, &o.output, "OUT.mp4", "H.264/AAC video to write", 0, 0},
         {"alpha", 'a', EVS_OPT_DOUBLE, &alpha, "A",
@@ -120,6 +121,12 @@ static int run(int argc, char **argv)
          "ablation: straight-line instead of geodesic interpolation", 0, 0},
         {"no-blend", 0, EVS_OPT_FLAG, &no_blend, NULL,
          "ablation: binary region masks (PWB baseline)", 0, 0},
+        {"raw-appearance", 0, EVS_OPT_FLAG, &raw_app, NULL,
+         "ablation: keep each recording's own lighting (no per-recording normalisation)", 0, 0},
+        {"context-min", 0, EVS_OPT_INT, &ctx_min, "N",
+         "units a phone-context candidate pool needs before it is used", 1, 100000},
+        {"no-context", 0, EVS_OPT_FLAG, &no_ctx, NULL,
+         "ablation: every unit of the viseme class is a candidate (no phone-context pools)", 0, 0},
         {NULL, 0, 0, NULL, NULL, NULL, 0, 0},
     };
     const EvsCommandSpec spec = {"synth",
@@ -151,6 +158,9 @@ static int run(int argc, char **argv)
     o.params.no_selection = no_sel;
     o.params.linear = linear;
     o.params.no_blend = no_blend;
+    o.params.raw_appearance = raw_app;
+    o.params.no_context = no_ctx;
+    o.params.ctx_min = ctx_min;
     rc = evs_synth_run(&o);
 end:
     free(pos);

@@ -159,7 +159,7 @@ int evs_eval_run(const char *model, const char *const *videos, int nvideos,
                  const EvsEvalOpts *o);
 
 /* Shared between holdout.c (scoring) and report.c (output). */
-#define EVS_EVAL_NSYS_MAX (EVS_EVAL_MAX_ALPHAS + 4)
+#define EVS_EVAL_NSYS_MAX (EVS_EVAL_MAX_ALPHAS + 6)
 
 /** Per clip and system scores (means over the clip's registered frames). */
 typedef struct EvsEvalScore {

@@ -28,7 +28,7 @@
 /* A clip with more lost frames than this fraction is not scored. */
 #define MAX_LOST_FRACTION 0.5
 
-enum { SYS_VWS, SYS_LINEAR, SYS_PWB, SYS_MEANVIS, NBASE };
+enum { SYS_VWS, SYS_LINEAR, SYS_PWB, SYS_MEANVIS, SYS_RAW, SYS_NOCTX, NBASE };
 
 void evs_eval_opts_default(EvsEvalOpts *o)
 {
@@ -420,7 +420,8 @@ end:
 typedef struct Ctx {
     const EvsModel *m;
     const EvsEvalOpts *o;
-    EvsSynth *full, *vws, *lin, *pwb;
+    EvsSynth *full, *vws, *lin, *pwb, *raw, *noctx;
+    float **app; /* per region: the scored clip's mean coefficients (its appearance) */
     EvsImage *mouth_mask, *face_mask;
     float *class_mean; /* mouth rank x nvisemes */
     int *class_n;
@@ -444,6 +445,10 @@ static EvsSynth *sys_synth(const Ctx *x, int nalpha, int sys, double *alpha)
         return x->lin;
     case SYS_PWB:
         return x->pwb;
+    case SYS_RAW:
+        return x->raw;
+    case SYS_NOCTX:
+        return x->noctx;
     default:
         return x->full; /* mean-viseme keeps the full plan for the other regions */
     }
@@ -460,7 +465,7 @@ static void meanvis_mouth(const Ctx *x, const EvsSynthPlan *p, float *mouth)
         while (j + 1 < p->nphones && 0.5 * (p->start[j + 1] + p->end[j + 1]) <= t)
             j++;
         double mj = 0.5 * (p->start[j] + p->end[j]);
-        const float *a = &x->class_mean[(size_t)p->cls[j] * K], *b = a;
+        const float *a = &x->class_mean[(size_t)p->cls[j] * K], *b = a, *app = p->app[x->m->mouth];
         double w = 0;
         if (t > mj && j + 1 < p->nphones) {
             double mk = 0.5 * (p->start[j + 1] + p->end[j + 1]);
@@ -468,7 +473,7 @@ static void meanvis_mouth(const Ctx *x, const EvsSynthPlan *p, float *mouth)
             w = (t - mj) / (mk - mj > 1e-9 ? mk - mj : 1e-9);
         }
         for (int k = 0; k < K; k++)
-            mouth[(size_t)f * K + k] = (float)((1 - w) * a[k] + w * b[k]);
+            mouth[(size_t)f * K + k] = (float)((1 - w) * a[k] + w * b[k] + app[k]);
     }
 }
 
@@ -481,8 +486,11 @@ static int render_frame(Ctx *x, EvsSynth *sy, const EvsSynthPlan *p, const float
     for (int r = 0; r < m->nregions; r++) {
         if (r == m->mouth)
             memcpy(x->coef[r], mv + (size_t)f * x->K, sizeof(float) * x->K);
-        else
-            evs_traj_eval(&p->traj[r][f], m->regions[r].coeffs, m->regions[r].rank, x->coef[r]);
+        else {
+            evs_traj_eval(&p->traj[r][f], evs_synth_coeffs(sy, r), m->regions[r].rank, x->coef[r]);
+            for (int k = 0; k < m->regions[r].rank; k++)
+                x->coef[r][k] += p->app[r][k];
+        }
     }
     return evs_renderer_face(evs_synth_renderer(x->full), (const float *const *)x->coef, canon);
 }
@@ -576,6 +584,10 @@ static int plan_for(Ctx *x, int sys, int nalpha, const EvsLabels *ph, int nframe
     int rc = evs_synth_plan_new(sy, ph, alpha, x->m->fps > 0 ? x->m->fps : 25, nframes, p);
     if (rc < 0)
         return rc;
+    /* every system shows the clip's own appearance, as when dubbing it */
+    for (int r = 0; r < x->m->nregions; r++)
+        if ((rc = evs_synth_plan_set_appearance(sy, *p, r, x->app[r])) < 0)
+            return rc;
     if (sys == nalpha + SYS_MEANVIS) {
         *mv = malloc(sizeof(float) * (size_t)x->K * (size_t)nframes);
         if (!*mv)
@@ -692,20 +704,10 @@ static int score_clip(Ctx *x, EvsEvalResult *res, int ci, Clip *c, Clip **others
         }
         free(ma), free(mb);
     }
-    float *trainc = M->coeffs;
     double *train = malloc(sizeof(double) * (size_t)K * m->nframes);
     if (!train) {
         rc = evs_fail(EVS_ERR_NOMEM, "eval", "out of memory");
         goto end;
-    }
-    for (size_t i = 0; i < (size_t)K * m->nframes; i++)
-        train[i] = trainc[i];
-    rc = evs_eval_nearest(rv, nv, train, m->nframes, K, NULL, nn);
-    if (rc >= 0) {
-        double sum = 0;
-        for (int i = 0; i < nv; i++)
-            sum += nn[i];
-        ec->real_nn_dist = sum / nv / sqrt(x->dim);
     }
     int want_traj = !res->traj_real;
     if (want_traj) {
@@ -729,6 +731,56 @@ static int score_clip(Ctx *x, EvsEvalResult *res, int ci, Clip *c, Clip **others
                 free(train);
                 goto end;
             }
+        }
+    }
+
+    /* the clip's appearance: mean coefficients of every region over its
+     * registered frames (labels not needed, as for a video to be dubbed) */
+    for (int r = 0; r < m->nregions; r++) {
+        int Kr = m->regions[r].rank;
+        double *acc = calloc((size_t)Kr + 1, sizeof(double));
+        if (!acc) {
+            free(train);
+            rc = evs_fail(EVS_ERR_NOMEM, "eval", "out of memory");
+            goto end;
+        }
+        for (int f = 0; f < n; f++) {
+            if (!valid[f])
+                continue;
+            evs_model_project_image(m, r, c->canon[f], x->coef[r]);
+            for (int k = 0; k < Kr; k++)
+                acc[k] += x->coef[r][k];
+        }
+        for (int k = 0; k < Kr; k++)
+            x->app[r][k] = (float)(acc[k] / nv);
+        free(acc);
+    }
+    /* photorealism is judged with the lighting taken out: each texture's
+     * appearance-normalised coefficients against the training ones */
+    const float *xn = evs_synth_coeffs(x->full, m->mouth);
+    for (size_t i = 0; i < (size_t)K * m->nframes; i++)
+        train[i] = xn[i];
+    {
+        double *q = malloc(sizeof(double) * (size_t)K * nv + 1), sum = 0;
+        float *off = malloc(sizeof(float) * (size_t)K + 1);
+        if (!q || !off) {
+            free(q), free(off), free(train);
+            rc = evs_fail(EVS_ERR_NOMEM, "eval", "out of memory");
+            goto end;
+        }
+        evs_synth_appearance_offset(x->full, m->mouth, x->app[m->mouth], off);
+        for (int i = 0; i < nv; i++)
+            for (int k = 0; k < K; k++)
+                q[(size_t)i * K + k] = rv[(size_t)i * K + k] - off[k];
+        if ((rc = evs_eval_nearest(q, nv, train, m->nframes, K, NULL, nn)) >= 0) {
+            for (int i = 0; i < nv; i++)
+                sum += nn[i];
+            ec->real_nn_dist = sum / nv / sqrt(x->dim);
+        }
+        free(q), free(off);
+        if (rc < 0) {
+            free(train);
+            goto end;
         }
     }
 
@@ -811,15 +863,24 @@ static int score_clip(Ctx *x, EvsEvalResult *res, int ci, Clip *c, Clip **others
             rc = evs_fail(EVS_ERR_NOMEM, "eval", "out of memory");
             break;
         }
-        for (size_t i = 0; i < (size_t)K * n; i++)
-            allm[i] = mouth[i];
+        for (int f = 0; f < n; f++)
+            for (int k = 0; k < K; k++)
+                allm[(size_t)f * K + k] = mouth[(size_t)f * K + k] - p->app[m->mouth][k];
         sc->path_per_s = evs_eval_path_length(allm, n, K) / c->dur;
-        if ((rc = evs_eval_nearest(allm, n, train, m->nframes, K, NULL, nn)) >= 0) {
+        const float *sxn = evs_synth_coeffs(sy, m->mouth);
+        double *strain = sxn == xn ? train : malloc(sizeof(double) * (size_t)K * m->nframes);
+        for (size_t i = 0; strain && strain != train && i < (size_t)K * m->nframes; i++)
+            strain[i] = sxn[i];
+        if (!strain)
+            rc = evs_fail(EVS_ERR_NOMEM, "eval", "out of memory");
+        else if ((rc = evs_eval_nearest(allm, n, strain, m->nframes, K, NULL, nn)) >= 0) {
             double sum = 0;
             for (int i = 0; i < n; i++)
                 sum += nn[i];
             sc->nn_dist = sum / n / sqrt(x->dim);
         }
+        if (strain != train)
+            free(strain);
         free(allm);
         if (rc < 0)
             break;
@@ -906,6 +967,12 @@ static int ctx_init(Ctx *x, const EvsModel *m, const EvsEvalOpts *o)
     p.linear = 0, p.no_blend = 1;
     if ((rc = evs_synth_new(&x->pwb, m, &p)) < 0)
         return rc;
+    p.no_blend = 0, p.raw_appearance = 1;
+    if ((rc = evs_synth_new(&x->raw, m, &p)) < 0)
+        return rc;
+    p.raw_appearance = 0, p.no_context = 1;
+    if ((rc = evs_synth_new(&x->noctx, m, &p)) < 0)
+        return rc;
     if ((rc = mask_image(m, M->weight, &x->mouth_mask)) < 0 ||
         (rc = mask_image(m, m->face_mask, &x->face_mask)) < 0)
         return rc;
@@ -918,17 +985,21 @@ static int ctx_init(Ctx *x, const EvsModel *m, const EvsEvalOpts *o)
     x->class_mean = calloc((size_t)x->K * (m->nvisemes + 1), sizeof(float));
     x->class_n = calloc((size_t)m->nvisemes + 1, sizeof(int));
     x->coef = calloc((size_t)m->nregions, sizeof(float *));
-    if (!x->tex || !x->rec || !x->cbuf || !x->class_mean || !x->class_n || !x->coef)
+    x->app = calloc((size_t)m->nregions, sizeof(float *));
+    if (!x->tex || !x->rec || !x->cbuf || !x->class_mean || !x->class_n || !x->coef || !x->app)
         return evs_fail(EVS_ERR_NOMEM, "eval", "out of memory");
     for (int r = 0; r < m->nregions; r++)
-        if (!(x->coef[r] = malloc(sizeof(float) * (size_t)(m->regions[r].rank + 1))))
+        if (!(x->coef[r] = malloc(sizeof(float) * (size_t)(m->regions[r].rank + 1))) ||
+            !(x->app[r] = calloc((size_t)m->regions[r].rank + 1, sizeof(float))))
             return evs_fail(EVS_ERR_NOMEM, "eval", "out of memory");
-    /* class means over the model's units (one per phone occurrence) */
+    /* class means over the model's units (one per phone occurrence), of the
+     * appearance-normalised coefficients the full method works on */
+    const float *xn = evs_synth_coeffs(x->full, m->mouth);
     for (int u = 0; u < m->nunits; u++) {
         int v = m->units[u].viseme;
         if (v < 0 || v >= m->nvisemes)
             continue;
-        const float *c = EVS_MODEL_COEFFS(M, m->units[u].frame);
+        const float *c = xn + (size_t)m->units[u].frame * x->K;
         for (int k = 0; k < x->K; k++)
             x->class_mean[(size_t)v * x->K + k] += c[k];
         x->class_n[v]++;
@@ -968,11 +1039,15 @@ static int ctx_init(Ctx *x, const EvsModel *m, const EvsEvalOpts *o)
 static void ctx_clear(Ctx *x)
 {
     evs_synth_free(&x->full), evs_synth_free(&x->vws);
-    evs_synth_free(&x->lin), evs_synth_free(&x->pwb);
+    evs_synth_free(&x->lin), evs_synth_free(&x->pwb), evs_synth_free(&x->raw), evs_synth_free(&x->noctx);
     evs_image_free(&x->mouth_mask), evs_image_free(&x->face_mask);
-    for (int r = 0; x->coef && r < x->m->nregions; r++)
-        free(x->coef[r]);
-    free(x->coef), free(x->tex), free(x->rec), free(x->cbuf);
+    for (int r = 0; x->m && r < x->m->nregions; r++) {
+        if (x->coef)
+            free(x->coef[r]);
+        if (x->app)
+            free(x->app[r]);
+    }
+    free(x->coef), free(x->app), free(x->tex), free(x->rec), free(x->cbuf);
     free(x->class_mean), free(x->class_n);
 }
 
@@ -1046,7 +1121,7 @@ int evs_eval_run(const char *model, const char *const *videos, int nvideos, cons
         snprintf(res.sys_name[a], sizeof(res.sys_name[a]), "full a=%.2g", o->alphas[a]);
         res.sys_alpha[a] = o->alphas[a];
     }
-    static const char *bn[NBASE] = {"VWS", "linear", "PWB", "mean-viseme"};
+    static const char *bn[NBASE] = {"VWS", "linear", "PWB", "mean-viseme", "raw appearance", "no context"};
     for (int b = 0; b < NBASE; b++) {
         snprintf(res.sys_name[o->nalphas + b], 32, "%s", bn[b]);
         res.sys_alpha[o->nalphas + b] = 0;

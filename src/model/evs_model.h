@@ -139,6 +139,11 @@ int evs_model_reconstruct_region(const EvsModel *self, int r, const float *c, fl
  *  @param self model @param r region @param tex dim floats @param c rank floats out
  *  @return 0 or EVS_ERR_INVAL */
 int evs_model_project_region(const EvsModel *self, int r, const float *tex, float *c);
+/** Coefficients of region @p r of a registered canonical image (its texture
+ *  read at the region's support, then eq. 3).
+ *  @param canon RGBF image of width x height @param c rank floats out
+ *  @return 0 or EVS_ERR_INVAL */
+int evs_model_project_image(const EvsModel *self, int r, const EvsImage *canon, float *c);
 /** Compose a canonical-frame image (eq. 1): sum over regions of weight *
  *  reconstructed texture, plus (1 - Pi) * background.
  *  @param self model @param coeffs coeffs[r] is region r's rank coefficients

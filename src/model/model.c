@@ -173,6 +173,29 @@ int evs_model_project_region(const EvsModel *self, int r, const float *tex, floa
     return 0;
 }
 
+int evs_model_project_image(const EvsModel *self, int r, const EvsImage *canon, float *c)
+{
+    if (r < 0 || r >= self->nregions)
+        return evs_fail(EVS_ERR_INVAL, "model", "region %d out of range", r);
+    if (!canon || canon->fmt != EVS_PIX_RGBF || canon->width != self->width ||
+        canon->height != self->height)
+        return evs_fail(EVS_ERR_INVAL, "model", "projection needs an RGBF %dx%d image",
+                        self->width, self->height);
+    const EvsRegion *R = &self->regions[r];
+    int W = self->width;
+    for (int k = 0; k < R->rank; k++) {
+        const float *u = R->basis + (size_t)k * R->dim;
+        double s = 0;
+        for (int j = 0; j < R->npix; j++) {
+            const float *px = &EVS_IMG_F(canon, R->pix[j] % W, R->pix[j] / W, 0);
+            for (int ch = 0; ch < 3; ch++)
+                s += (double)u[3 * j + ch] * (px[ch] - R->mean[3 * j + ch]);
+        }
+        c[k] = (float)s;
+    }
+    return 0;
+}
+
 int evs_model_render(const EvsModel *self, const float *const *coeffs, EvsImage *out)
 {
     if (!out || out->fmt != EVS_PIX_RGBF || out->width != self->width ||

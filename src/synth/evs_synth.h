@@ -31,6 +31,8 @@
 /* From this many frames the sparse graph is cached on disk (EVS_CACHE_DIR,
  * default ~/.cache/evs; "off" disables). */
 #define EVS_SYNTH_CACHE_MIN 2000
+/* Units a phone's context pool (same neighbours) needs to be used. */
+#define EVS_SYNTH_CTX_MIN 4
 /* Labels longer than this are refused rather than rendered for hours. */
 #define EVS_SYNTH_MAX_SECONDS 3600.0
 
@@ -42,6 +44,12 @@ typedef struct EvsSynthParams {
     int no_gabriel;    /* 1: keep every k-NN edge (no Gabriel pruning) */
     int no_groups;     /* 1: no links to the nearest frame of every other clip */
     int keep_outliers; /* 1: keep frames whose mouth vector is a gross outlier */
+    int raw_appearance; /* 1: no per-recording appearance normalisation
+                           (ablation; the paper's single-session setting) */
+    int no_context;     /* 1: every unit of the class is a candidate (the
+                           paper's II-D; ablation) */
+    int ctx_min;        /* units a context pool needs before it is used
+                           (<= 0: EVS_SYNTH_CTX_MIN) */
     int no_selection;  /* one fixed unit per viseme class (VWS baseline) */
     int linear;        /* straight-line interpolation (ablation) */
     int no_blend;      /* binary region masks (PWB baseline) */
@@ -77,7 +85,9 @@ typedef struct EvsSynthPlan {
     int nregions;
     EvsTrajPoint **traj; /* traj[r][f]: region r at frame f (model frame indices) */
     int mouth_rank;
-    float *mouth; /* mouth_rank x nframes mouth coefficients */
+    float *mouth; /* mouth_rank x nframes mouth coefficients, as rendered */
+    float **app;  /* app[r]: appearance offset added to region r (rank floats);
+                     by default that of the model's source-frame recording */
 } EvsSynthPlan;
 
 /** Select units and interpolate for phone-level @p phones (validated, in
@@ -90,6 +100,20 @@ typedef struct EvsSynthPlan {
 int evs_synth_plan_new(EvsSynth *self, const EvsLabels *phones, double alpha, double fps,
                        int nframes, EvsSynthPlan **out);
 void evs_synth_plan_free(EvsSynthPlan **self);
+/** Render a plan in the appearance (lighting, colour) of another recording
+ *  of the person, e.g. the video being dubbed (--onto) or a held-out clip.
+ *  @param mean region @p r's mean coefficients over that recording's frames
+ *         (its registered textures projected on the model's basis, eq. 3)
+ *  @return 0 or EVS_ERR_INVAL for a bad region. */
+int evs_synth_plan_set_appearance(const EvsSynth *self, EvsSynthPlan *plan, int r,
+                                  const float *mean);
+/** The offset evs_synth_plan_set_appearance adds for a recording whose
+ *  region @p r has mean coefficients @p mean (zero with raw_appearance).
+ *  @param off rank floats out @return 0 or EVS_ERR_INVAL. */
+int evs_synth_appearance_offset(const EvsSynth *self, int r, const float *mean, float *off);
+/** @return region @p r's coefficients with each recording's appearance
+ *  offset removed (rank x nframes, model frame order), or NULL. */
+const float *evs_synth_coeffs(const EvsSynth *self, int r);
 /** Draw frame @p f of a plan in the canonical face frame.
  *  @param canon RGBF of the model's canonical size @return 0 or a negative code. */
 int evs_synth_render(EvsSynth *self, const EvsSynthPlan *plan, int f, EvsImage *canon);

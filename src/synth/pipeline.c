@@ -29,7 +29,28 @@ struct EvsSynth {
     EvsSelectCache *cache;  /* lookahead distances per class */
     int nnodes, *g2f, *f2g; /* graph node <-> model frame (outliers are no node) */
     float **coef;           /* scratch: one vector per region */
+    /* Per-recording appearance (docs/SYNTHESIS.md): off[r] is rank x nclips,
+     * each recording's mean coefficients minus the corpus mean mu[r]; xn[r]
+     * (rank x nframes) are the coefficients with their recording's offset
+     * removed, what selection, interpolation and rendering work on. */
+    float **xn, **off, **mu;
+    int app_clip; /* recording whose appearance a plan shows by default */
+    /* Context pools: the candidates of a phone are the units that share its
+     * phone and neighbours (triphone), else its class and neighbouring
+     * classes, else its class and left class, else its class (the paper's
+     * set), whichever first has ctx_min units. ctx is 6 ints per unit:
+     * phone, left phone, right phone, class, left class, right class
+     * (CTX_EDGE at a recording's ends). Pools are kept (key, CSR of graph
+     * nodes) and share one lookahead cache across sentences. */
+    int *ctx;
+    int npools, cap_pools, nnodes_pooled, cap_nodes;
+    int *pool_key; /* 4 ints per pool: level, a, b, c */
+    int *pool_off, *pool_nodes;
 };
+
+#define CTX_EDGE (-2)
+/* Lookahead distances kept for at most this many bytes. */
+#define POOL_CACHE_BYTES ((size_t)256 << 20)
 
 void evs_synth_params_default(EvsSynthParams *p)
 {
@@ -69,10 +90,24 @@ void evs_synth_free(EvsSynth **self)
     free(s->run_hi);
     free(s->edge_lo);
     free(s->edge_hi);
-    if (s->coef)
-        for (int r = 0; r < s->m->nregions; r++)
+    for (int r = 0; r < s->m->nregions; r++) {
+        if (s->coef)
             free(s->coef[r]);
+        if (s->xn)
+            free(s->xn[r]);
+        if (s->off)
+            free(s->off[r]);
+        if (s->mu)
+            free(s->mu[r]);
+    }
+    free(s->ctx);
+    free(s->pool_key);
+    free(s->pool_off);
+    free(s->pool_nodes);
     free(s->coef);
+    free(s->xn);
+    free(s->off);
+    free(s->mu);
     free(s);
     *self = NULL;
 }
@@ -112,10 +147,10 @@ static int cmp_double(const void *a, const void *b)
     return (x > y) - (x < y);
 }
 
-/* Graph nodes: the kept frames whose mouth vector is not a gross outlier of
- * the corpus (robust distance to the median vector above median + 6 MAD, in
- * practice another recording session with other lighting, or a bad
- * registration). Hyper-articulated selection (alpha near 1) seeks the most
+/* Graph nodes: the kept frames whose (appearance-normalised) mouth vector is
+ * not a gross outlier of the corpus (robust distance to the median vector
+ * above median + 6 MAD: a bad registration, or with --raw-appearance another
+ * recording session with other lighting). Hyper-articulated selection (alpha near 1) seeks the most
  * distant units and geodesics would pass through such frames, which shows as
  * colour flicker. When more than a quarter of the frames would go the corpus
  * is taken as it is. */
@@ -123,6 +158,7 @@ static int choose_nodes(EvsSynth *s)
 {
     const EvsModel *m = s->m;
     const EvsRegion *R = &m->regions[m->mouth];
+    const float *xn = s->xn[m->mouth];
     int n = m->nframes, K = R->rank, rc = 0, nout = 0;
     double *col = malloc(sizeof(double) * n), *d = malloc(sizeof(double) * n);
     double *med = malloc(sizeof(double) * K), *tmp = malloc(sizeof(double) * n);
@@ -134,14 +170,14 @@ static int choose_nodes(EvsSynth *s)
     }
     for (int j = 0; j < K; j++) {
         for (int k = 0; k < n; k++)
-            col[k] = EVS_MODEL_COEFFS(R, k)[j];
+            col[k] = xn[(size_t)k * K + j];
         qsort(col, (size_t)n, sizeof(double), cmp_double);
         med[j] = col[n / 2];
     }
     for (int k = 0; k < n; k++) {
         double q = 0;
         for (int j = 0; j < K; j++) {
-            double t = EVS_MODEL_COEFFS(R, k)[j] - med[j];
+            double t = xn[(size_t)k * K + j] - med[j];
             q += t * t;
         }
         d[k] = tmp[k] = sqrt(q);
@@ -172,6 +208,74 @@ end:
     free(med);
     free(tmp);
     return rc;
+}
+
+/* Recordings made in different sessions differ in lighting, white balance
+ * and make-up far more than in mouth shape: in a GRID model the leading
+ * mouth coefficients mostly tell sessions apart. Each recording's mean
+ * coefficient vector (over all its frames, so no labels are needed and a
+ * video to be dubbed can be measured the same way) stands for its
+ * appearance; removing it lets geodesics, selection and interpolation see
+ * articulation only, and a plan then adds back one target appearance, so
+ * frames from many sessions render with one lighting. A corpus recorded as
+ * one video has a single offset and is unchanged. */
+static int normalise(EvsSynth *s)
+{
+    const EvsModel *m = s->m;
+    int n = m->nframes, nc = m->nclips > 0 ? m->nclips : 1;
+    int *cnt = calloc((size_t)nc, sizeof(int));
+    s->xn = calloc((size_t)m->nregions, sizeof(float *));
+    s->off = calloc((size_t)m->nregions, sizeof(float *));
+    s->mu = calloc((size_t)m->nregions, sizeof(float *));
+    if (!cnt || !s->xn || !s->off || !s->mu)
+        goto nomem;
+    for (int q = 0; q < n; q++) {
+        int c = m->frames[q].clip;
+        if (c < 0 || c >= nc) {
+            free(cnt);
+            return evs_fail(EVS_ERR_FORMAT, "synth", "model frame %d names recording %d of %d", q,
+                            c, nc);
+        }
+        cnt[c]++;
+    }
+    for (int r = 0; r < m->nregions; r++) {
+        const EvsRegion *R = &m->regions[r];
+        int K = R->rank;
+        double *acc = calloc((size_t)K * (nc + 1), sizeof(double));
+        s->xn[r] = malloc(sizeof(float) * (size_t)K * n + 1);
+        s->off[r] = calloc((size_t)K * nc + 1, sizeof(float));
+        s->mu[r] = calloc((size_t)K + 1, sizeof(float));
+        if (!acc || !s->xn[r] || !s->off[r] || !s->mu[r]) {
+            free(acc);
+            goto nomem;
+        }
+        double *all = acc + (size_t)K * nc;
+        for (int q = 0; q < n; q++) {
+            const float *c = EVS_MODEL_COEFFS(R, q);
+            double *a = acc + (size_t)m->frames[q].clip * K;
+            for (int k = 0; k < K; k++)
+                a[k] += c[k], all[k] += c[k];
+        }
+        for (int k = 0; k < K; k++)
+            s->mu[r][k] = (float)(all[k] / n);
+        for (int c = 0; c < nc && !s->p.raw_appearance; c++)
+            for (int k = 0; k < K && cnt[c]; k++)
+                s->off[r][(size_t)c * K + k] = (float)(acc[(size_t)c * K + k] / cnt[c] - all[k] / n);
+        for (int q = 0; q < n; q++) {
+            const float *c = EVS_MODEL_COEFFS(R, q), *o = s->off[r] + (size_t)m->frames[q].clip * K;
+            for (int k = 0; k < K; k++)
+                s->xn[r][(size_t)q * K + k] = c[k] - o[k];
+        }
+        free(acc);
+    }
+    /* full-frame output pastes the face into the model's source frame, its
+     * first kept frame: show that recording's appearance */
+    s->app_clip = m->frames[0].clip;
+    free(cnt);
+    return 0;
+nomem:
+    free(cnt);
+    return evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
 }
 
 int evs_synth_frame_node(const EvsSynth *self, int frame)
@@ -205,7 +309,7 @@ int evs_synth_new(EvsSynth **out, const EvsModel *m, const EvsSynthParams *p)
         goto end;
 
     const EvsRegion *R = &m->regions[m->mouth];
-    if ((rc = choose_nodes(s)) < 0)
+    if ((rc = normalise(s)) < 0 || (rc = choose_nodes(s)) < 0)
         goto end;
     int nn = s->nnodes;
 
@@ -251,6 +355,21 @@ int evs_synth_new(EvsSynth **out, const EvsModel *m, const EvsSynthParams *p)
         free(fill);
     }
 
+    if (!(s->ctx = malloc(sizeof(int) * 6 * (size_t)m->nunits))) {
+        rc = evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
+        goto end;
+    }
+    for (int u = 0; u < m->nunits; u++) {
+        int g = m->units[u].segment, *c = s->ctx + 6 * (size_t)u;
+        const EvsSegment *sg = g >= 0 && g < m->nsegments ? &m->segments[g] : NULL;
+        const EvsSegment *l = sg && g > 0 && m->segments[g - 1].clip == sg->clip ? sg - 1 : NULL;
+        const EvsSegment *r =
+            sg && g + 1 < m->nsegments && m->segments[g + 1].clip == sg->clip ? sg + 1 : NULL;
+        c[0] = m->units[u].phone, c[3] = m->units[u].viseme;
+        c[1] = l ? l->phone : CTX_EDGE, c[4] = l ? l->viseme : CTX_EDGE;
+        c[2] = r ? r->phone : CTX_EDGE, c[5] = r ? r->viseme : CTX_EDGE;
+    }
+
     /* runs of consecutive nodes (consecutive frames of one recording): the
      * phone occurrence (dwell of long phones) and the whole recording (edge
      * silences, upper-face walk) */
@@ -287,7 +406,8 @@ int evs_synth_new(EvsSynth **out, const EvsModel *m, const EvsSynthParams *p)
     }
     for (int k = 0; k < nn; k++) {
         clip_of[k] = m->frames[s->g2f[k]].clip;
-        memcpy(x + (size_t)k * R->rank, EVS_MODEL_COEFFS(R, s->g2f[k]), sizeof(float) * R->rank);
+        memcpy(x + (size_t)k * R->rank, s->xn[m->mouth] + (size_t)s->g2f[k] * R->rank,
+               sizeof(float) * R->rank);
     }
     char cache_dir[4096] = "";
     synth_cache_dir(cache_dir, sizeof(cache_dir), nn);
@@ -304,13 +424,15 @@ int evs_synth_new(EvsSynth **out, const EvsModel *m, const EvsSynthParams *p)
     if (rc < 0)
         goto end;
     if ((rc = evs_select_fixed(s->g, s->cand_off, s->cand, m->nvisemes, s->fixed)) < 0 ||
-        (rc = evs_select_cache_new(&s->cache, m->nvisemes)) < 0)
+        (rc = evs_select_cache_new(&s->cache, 0)) < 0)
         goto end;
     EvsRenderOpts ro = {.no_blend = s->p.no_blend};
     if ((rc = evs_renderer_new(&s->r, m, &ro)) < 0)
         goto end;
     evs_verbose("synth: graph over %d of %d frames (%s, beta %g), %d units in %d classes\n", nn, n,
                 go.knn ? "k-NN" : "complete", go.beta, s->cand_off[m->nvisemes], m->nvisemes);
+    evs_verbose("synth: upper face follows %s frames %d-%d\n", m->clip_names[m->frames[s->walk_lo].clip],
+                m->frames[s->walk_lo].index, m->frames[s->walk_hi].index);
 end:
     if (rc < 0)
         evs_synth_free(&s);
@@ -396,8 +518,134 @@ void evs_synth_plan_free(EvsSynthPlan **self)
             free(p->traj[r]);
     free(p->traj);
     free(p->mouth);
+    if (p->app)
+        for (int r = 0; r < p->nregions; r++)
+            free(p->app[r]);
+    free(p->app);
     free(p);
     *self = NULL;
+}
+
+/* Pool of graph nodes for key (level, a, b, c), made on first use.
+ * @return the pool id or a negative code. */
+static int pool_get(EvsSynth *s, int level, int a, int b, int c)
+{
+    const EvsModel *m = s->m;
+    for (int p = 0; p < s->npools; p++) {
+        const int *k = s->pool_key + 4 * (size_t)p;
+        if (k[0] == level && k[1] == a && k[2] == b && k[3] == c)
+            return p;
+    }
+    if (s->npools + 1 >= s->cap_pools) {
+        int cap = s->cap_pools ? 2 * s->cap_pools : 64;
+        int *k = realloc(s->pool_key, sizeof(int) * 4 * (size_t)cap);
+        if (k)
+            s->pool_key = k;
+        int *o = realloc(s->pool_off, sizeof(int) * (size_t)(cap + 1));
+        if (o)
+            s->pool_off = o;
+        if (!k || !o)
+            return evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
+        if (!s->npools)
+            s->pool_off[0] = 0;
+        s->cap_pools = cap;
+    }
+    for (int u = 0; u < m->nunits; u++) {
+        const int *x = s->ctx + 6 * (size_t)u;
+        int node = s->f2g[m->units[u].frame];
+        int hit = level == 0   ? x[0] == a && x[1] == b && x[2] == c
+                  : level == 1 ? x[3] == a && x[4] == b && x[5] == c
+                  : level == 2 ? x[3] == a && x[4] == b
+                               : x[3] == a;
+        if (!hit || node < 0)
+            continue;
+        if (s->nnodes_pooled >= s->cap_nodes) {
+            int cap = s->cap_nodes ? 2 * s->cap_nodes : 4096;
+            int *q = realloc(s->pool_nodes, sizeof(int) * (size_t)cap);
+            if (!q)
+                return evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
+            s->pool_nodes = q, s->cap_nodes = cap;
+        }
+        s->pool_nodes[s->nnodes_pooled++] = node;
+    }
+    int *k = s->pool_key + 4 * (size_t)s->npools;
+    k[0] = level, k[1] = a, k[2] = b, k[3] = c;
+    s->pool_off[++s->npools] = s->nnodes_pooled;
+    int rc = evs_select_cache_grow(s->cache, s->npools);
+    return rc < 0 ? rc : s->npools - 1;
+}
+
+static int model_phone(const EvsModel *m, const char *sym)
+{
+    for (int k = 0; k < m->nphones; k++)
+        if (!strcmp(m->phone_names[k], sym))
+            return k;
+    return -1;
+}
+
+/* Candidate pool of every phone: the narrowest context with enough units. */
+static int choose_pools(EvsSynth *s, const EvsLabels *phones, const int *cls, int *pool)
+{
+    const EvsModel *m = s->m;
+    int n = phones->n, need = s->p.ctx_min > 0 ? s->p.ctx_min : EVS_SYNTH_CTX_MIN;
+    for (int i = 0; i < n; i++) {
+        int ph = model_phone(m, phones->v[i].sym);
+        int lp = i > 0 ? model_phone(m, phones->v[i - 1].sym) : CTX_EDGE;
+        int rp = i + 1 < n ? model_phone(m, phones->v[i + 1].sym) : CTX_EDGE;
+        int lc = i > 0 ? cls[i - 1] : CTX_EDGE, rc_ = i + 1 < n ? cls[i + 1] : CTX_EDGE;
+        int keys[4][4] = {{0, ph, lp, rp}, {1, cls[i], lc, rc_}, {2, cls[i], lc, 0},
+                          {3, cls[i], 0, 0}};
+        int first = s->p.no_context ? 3 : ph >= 0 && lp != -1 && rp != -1 ? 0 : 1;
+        for (int lv = first; lv < 4; lv++) {
+            int id = pool_get(s, keys[lv][0], keys[lv][1], keys[lv][2], keys[lv][3]);
+            if (id < 0)
+                return id;
+            pool[i] = id;
+            if (s->pool_off[id + 1] - s->pool_off[id] >= need)
+                break;
+        }
+    }
+    return 0;
+}
+
+/* the plan's mouth coefficients as rendered: trajectory plus appearance */
+static void plan_mouth(const EvsSynth *self, EvsSynthPlan *p)
+{
+    int mo = self->m->mouth, K = p->mouth_rank;
+    for (int f = 0; f < p->nframes; f++) {
+        float *c = p->mouth + (size_t)f * K;
+        evs_traj_eval(&p->traj[mo][f], self->xn[mo], K, c);
+        for (int k = 0; k < K; k++)
+            c[k] += p->app[mo][k];
+    }
+}
+
+int evs_synth_appearance_offset(const EvsSynth *self, int r, const float *mean, float *off)
+{
+    if (r < 0 || r >= self->m->nregions || !mean)
+        return evs_fail(EVS_ERR_INVAL, "synth", "no region %d", r);
+    /* with --raw-appearance the frames keep their own appearance */
+    for (int k = 0; k < self->m->regions[r].rank; k++)
+        off[k] = self->p.raw_appearance ? 0.0f : mean[k] - self->mu[r][k];
+    return 0;
+}
+
+int evs_synth_plan_set_appearance(const EvsSynth *self, EvsSynthPlan *plan, int r,
+                                  const float *mean)
+{
+    if (!plan || r < 0 || r >= self->m->nregions || !mean)
+        return evs_fail(EVS_ERR_INVAL, "synth", "no region %d", r);
+    int rc = evs_synth_appearance_offset(self, r, mean, plan->app[r]);
+    if (rc < 0)
+        return rc;
+    if (r == self->m->mouth)
+        plan_mouth(self, plan);
+    return 0;
+}
+
+const float *evs_synth_coeffs(const EvsSynth *self, int r)
+{
+    return r >= 0 && r < self->m->nregions ? self->xn[r] : NULL;
 }
 
 int evs_synth_plan_new(EvsSynth *self, const EvsLabels *phones, double alpha, double fps,
@@ -464,7 +712,8 @@ int evs_synth_plan_new(EvsSynth *self, const EvsLabels *phones, double alpha, do
     p->traj = calloc((size_t)m->nregions, sizeof(EvsTrajPoint *));
     p->mouth_rank = m->regions[m->mouth].rank;
     p->mouth = malloc(sizeof(float) * (size_t)p->mouth_rank * nframes);
-    if (!p->start || !p->end || !p->cls || !p->unit || !p->traj || !p->mouth) {
+    p->app = calloc((size_t)m->nregions, sizeof(float *));
+    if (!p->start || !p->end || !p->cls || !p->unit || !p->traj || !p->mouth || !p->app) {
         rc = evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
         goto end;
     }
@@ -488,9 +737,20 @@ int evs_synth_plan_new(EvsSynth *self, const EvsLabels *phones, double alpha, do
     if (self->p.no_selection) {
         for (int i = 0; i < n; i++)
             p->unit[i] = self->fixed[p->cls[i]];
-    } else if ((rc = evs_select_units_cached(self->g, p->cls, n, self->cand_off, self->cand,
-                                             m->nvisemes, alpha, self->cache, p->unit, NULL)) < 0) {
-        goto end;
+    } else {
+        int *pool = malloc(sizeof(int) * n);
+        if (!pool) {
+            rc = evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
+            goto end;
+        }
+        if ((size_t)self->npools * self->nnodes * sizeof(double) > POOL_CACHE_BYTES)
+            evs_select_cache_clear(self->cache);
+        if ((rc = choose_pools(self, phones, p->cls, pool)) >= 0)
+            rc = evs_select_units_cached(self->g, pool, n, self->pool_off, self->pool_nodes,
+                                         self->npools, alpha, self->cache, p->unit, NULL);
+        free(pool);
+        if (rc < 0)
+            goto end;
     }
     for (int r = 0; r < m->nregions; r++)
         if (!(p->traj[r] = malloc(sizeof(EvsTrajPoint) * (size_t)nframes))) {
@@ -518,11 +778,18 @@ int evs_synth_plan_new(EvsSynth *self, const EvsLabels *phones, double alpha, do
     for (int f = 0; f < nframes; f++) {
         EvsTrajPoint *t = &p->traj[m->mouth][f];
         t->a = self->g2f[t->a], t->b = self->g2f[t->b];
-        evs_traj_eval(t, m->regions[m->mouth].coeffs, p->mouth_rank,
-                      p->mouth + (size_t)f * p->mouth_rank);
     }
     for (int i = 0; i < n; i++)
         p->unit[i] = self->g2f[p->unit[i]];
+    for (int r = 0; r < m->nregions; r++) {
+        int K = m->regions[r].rank;
+        if (!(p->app[r] = malloc(sizeof(float) * (size_t)K + 1))) {
+            rc = evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
+            goto end;
+        }
+        memcpy(p->app[r], self->off[r] + (size_t)self->app_clip * K, sizeof(float) * K);
+    }
+    plan_mouth(self, p);
 end:
     free(pscls);
     evs_phoneset_free(&lps);
@@ -537,8 +804,12 @@ int evs_synth_render(EvsSynth *self, const EvsSynthPlan *plan, int f, EvsImage *
     const EvsModel *m = self->m;
     if (f < 0 || f >= plan->nframes)
         return evs_fail(EVS_ERR_INVAL, "synth", "frame %d outside the plan", f);
-    for (int r = 0; r < m->nregions; r++)
-        evs_traj_eval(&plan->traj[r][f], m->regions[r].coeffs, m->regions[r].rank, self->coef[r]);
+    for (int r = 0; r < m->nregions; r++) {
+        int K = m->regions[r].rank;
+        evs_traj_eval(&plan->traj[r][f], self->xn[r], K, self->coef[r]);
+        for (int k = 0; k < K; k++)
+            self->coef[r][k] += plan->app[r][k];
+    }
     return evs_renderer_face(self->r, (const float *const *)self->coef, canon);
 }
 

@@ -52,6 +52,27 @@ void evs_select_cache_free(EvsSelectCache **self)
     *self = NULL;
 }
 
+int evs_select_cache_grow(EvsSelectCache *self, int nclasses)
+{
+    if (nclasses <= self->nclasses)
+        return 0;
+    double **d = realloc(self->dist, sizeof(double *) * (size_t)nclasses);
+    if (!d)
+        return evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
+    memset(d + self->nclasses, 0, sizeof(double *) * (size_t)(nclasses - self->nclasses));
+    self->dist = d;
+    self->nclasses = nclasses;
+    return 0;
+}
+
+void evs_select_cache_clear(EvsSelectCache *self)
+{
+    for (int k = 0; k < self->nclasses; k++) {
+        free(self->dist[k]);
+        self->dist[k] = NULL;
+    }
+}
+
 int evs_select_units(const EvsGeoGraph *g, const int *cls, int nphones, const int *cand_off,
                      const int *cand, int nclasses, double alpha, int *chosen, double *cost)
 {

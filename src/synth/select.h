@@ -40,6 +40,11 @@ typedef struct EvsSelectCache EvsSelectCache;
 int evs_select_cache_new(EvsSelectCache **out, int nclasses);
 /** Free; sets *self to NULL. */
 void evs_select_cache_free(EvsSelectCache **self);
+/** Make room for classes up to @p nclasses (kept distances stay valid).
+ *  @return 0 or EVS_ERR_NOMEM. */
+int evs_select_cache_grow(EvsSelectCache *self, int nclasses);
+/** Forget every distance (to bound memory); the class count is kept. */
+void evs_select_cache_clear(EvsSelectCache *self);
 /** evs_select_units with a cache (may be NULL), same arguments otherwise.
  *  @return 0 or a negative code. */
 int evs_select_units_cached(const EvsGeoGraph *g, const int *cls, int nphones, const int *cand_off,
