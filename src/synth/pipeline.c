@@ -577,8 +577,9 @@ static int pool_get(EvsSynth *s, int level, int a, int b, int c)
 
 static int model_phone(const EvsModel *m, const char *sym)
 {
+    /* labels and corpus may spell a phone set in either case (SIL, sil) */
     for (int k = 0; k < m->nphones; k++)
-        if (!strcmp(m->phone_names[k], sym))
+        if (!strcasecmp(m->phone_names[k], sym))
             return k;
     return -1;
 }
@@ -880,6 +881,101 @@ static EvsWarp warp_from_box(const EvsModel *m, const EvsRect *det)
     return (EvsWarp){s, 0, det->x - s * m->face_box[0], det->y - s * m->face_box[1]};
 }
 
+/* Tracker on the first frame of --onto, placed on the detected face. */
+static int onto_tracker_start(const EvsModel *m, const EvsImage *vf, const char *path,
+                              EvsTracker **tr, EvsWarp *w0)
+{
+    EvsTrackerOpts to;
+    EvsRect det;
+    int rc;
+    evs_tracker_opts_default(&to);
+    if ((rc = evs_face_detect(vf, &det)) < 0) {
+        if (rc == EVS_ERR_NOFACE) {
+            evs_error_clear();
+            rc = evs_fail(EVS_ERR_NOFACE, "synth", "%s: no face found in the first frame", path);
+        }
+        return rc;
+    }
+    EvsFaceGeom geom = {.canon_w = m->width,
+                        .canon_h = m->height,
+                        .box = {m->face_box[0], m->face_box[1], m->face_box[2], m->face_box[3]}};
+    *w0 = warp_from_box(m, &det);
+    if ((rc = evs_tracker_new(tr, &to)) < 0 || (rc = evs_tracker_init(*tr, vf, w0, &geom)) < 0)
+        return rc;
+    return 0;
+}
+
+/* Frames of --onto measured for its appearance (2 s at 25 fps). */
+#define ONTO_APPEARANCE_FRAMES 50
+
+/* The appearance of the video being dubbed: every region's mean
+ * coefficients over its first tracked frames, so the new mouth carries the
+ * video's own lighting rather than that of the corpus recordings. */
+static int onto_appearance(EvsSynth *s, EvsSynthPlan *plan, const char *path)
+{
+    const EvsModel *m = s->m;
+    EvsVideoReader *vr = NULL;
+    EvsTracker *tr = NULL;
+    EvsImage *canon = NULL, *vf = NULL;
+    double **acc = calloc((size_t)m->nregions, sizeof(double *)), pts;
+    float *c = NULL;
+    int rc, used = 0, maxk = 0;
+    for (int r = 0; r < m->nregions; r++)
+        maxk = m->regions[r].rank > maxk ? m->regions[r].rank : maxk;
+    if (!acc || !(c = malloc(sizeof(float) * (size_t)(maxk + 1)))) {
+        rc = evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
+        goto end;
+    }
+    for (int r = 0; r < m->nregions; r++)
+        if (!(acc[r] = calloc((size_t)m->regions[r].rank + 1, sizeof(double)))) {
+            rc = evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
+            goto end;
+        }
+    if ((rc = evs_video_open(&vr, path, 0)) < 0 ||
+        (rc = evs_image_alloc(&canon, m->width, m->height, EVS_PIX_RGBF)) < 0)
+        goto end;
+    for (int f = 0; f < ONTO_APPEARANCE_FRAMES; f++) {
+        EvsTrackResult res;
+        EvsWarp w0;
+        if ((rc = evs_video_read(vr, EVS_PIX_RGB24, &vf, &pts)) <= 0)
+            break;
+        if (f == 0 && (rc = onto_tracker_start(m, vf, path, &tr, &w0)) < 0)
+            goto end;
+        if ((rc = evs_tracker_step(tr, vf, &res)) < 0)
+            goto end;
+        if (res.lost)
+            continue;
+        if ((rc = evs_warp_image(vf, &res.warp, canon)) < 0)
+            goto end;
+        for (int r = 0; r < m->nregions; r++) {
+            if ((rc = evs_model_project_image(m, r, canon, c)) < 0)
+                goto end;
+            for (int k = 0; k < m->regions[r].rank; k++)
+                acc[r][k] += c[k];
+        }
+        used++;
+    }
+    if (rc < 0)
+        goto end;
+    rc = 0;
+    for (int r = 0; r < m->nregions && used; r++) {
+        for (int k = 0; k < m->regions[r].rank; k++)
+            c[k] = (float)(acc[r][k] / used);
+        if ((rc = evs_synth_plan_set_appearance(s, plan, r, c)) < 0)
+            goto end;
+    }
+    evs_verbose("synth: appearance of %s from %d tracked frames\n", path, used);
+end:
+    for (int r = 0; acc && r < m->nregions; r++)
+        free(acc[r]);
+    free(acc);
+    free(c);
+    evs_image_free(&canon);
+    evs_tracker_free(&tr);
+    evs_video_free(&vr);
+    return rc;
+}
+
 int evs_synth_run(const EvsSynthOpts *o)
 {
     int rc = 0;
@@ -978,6 +1074,8 @@ int evs_synth_run(const EvsSynthOpts *o)
     if ((rc = evs_synth_plan_new(s, phones, o->alpha, fps, nframes, &plan)) < 0)
         goto end;
     nframes = plan->nframes;
+    if (o->onto && (rc = onto_appearance(s, plan, o->onto)) < 0)
+        goto end;
     if (speech && fabs((double)nspeech / pcm_rate - nframes / fps) > 1.0 / fps)
         evs_warn("synth", "the audio lasts %.3f s and the video %.3f s; the audio is %s",
                  (double)nspeech / pcm_rate, nframes / fps,
@@ -1026,30 +1124,8 @@ int evs_synth_run(const EvsSynthOpts *o)
                               nframes);
                 goto end;
             }
-            if (f == 0) {
-                EvsTrackerOpts to;
-                EvsRect det;
-                evs_tracker_opts_default(&to);
-                if ((rc = evs_face_detect(vf, &det)) < 0) {
-                    if (rc == EVS_ERR_NOFACE) {
-                        evs_error_clear();
-                        rc = evs_fail(EVS_ERR_NOFACE, "synth",
-                                      "%s: no face found in the first "
-                                      "frame",
-                                      o->onto);
-                    }
-                    goto end;
-                }
-                EvsFaceGeom geom = {
-                    .canon_w = m->width,
-                    .canon_h = m->height,
-                    .box = {m->face_box[0], m->face_box[1], m->face_box[2], m->face_box[3]}};
-                EvsWarp w0 = warp_from_box(m, &det);
-                if ((rc = evs_tracker_new(&tr, &to)) < 0 ||
-                    (rc = evs_tracker_init(tr, vf, &w0, &geom)) < 0)
-                    goto end;
-                last = w0;
-            }
+            if (f == 0 && (rc = onto_tracker_start(m, vf, o->onto, &tr, &last)) < 0)
+                goto end;
             EvsTrackResult res;
             if ((rc = evs_tracker_step(tr, vf, &res)) < 0)
                 goto end;
