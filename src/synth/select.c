@@ -26,14 +26,18 @@ static int cmp_ranked(const void *a, const void *b)
 
 struct EvsSelectCache {
     int nclasses;
-    double **dist; /* per class: n distances, or NULL until used */
+    double **dist; /* per class: n distances, or NULL until used twice */
+    int *uses;     /* per class: lookahead queries so far */
 };
 
 int evs_select_cache_new(EvsSelectCache **out, int nclasses)
 {
     EvsSelectCache *c = calloc(1, sizeof(*c));
-    if (c && !(c->dist = calloc((size_t)nclasses, sizeof(double *))))
+    if (c && (!(c->dist = calloc((size_t)nclasses + 1, sizeof(double *))) ||
+              !(c->uses = calloc((size_t)nclasses + 1, sizeof(int))))) {
+        free(c->dist);
         free(c), c = NULL;
+    }
     *out = c;
     if (!c)
         return evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
@@ -48,6 +52,7 @@ void evs_select_cache_free(EvsSelectCache **self)
     for (int k = 0; k < (*self)->nclasses; k++)
         free((*self)->dist[k]);
     free((*self)->dist);
+    free((*self)->uses);
     free(*self);
     *self = NULL;
 }
@@ -57,10 +62,15 @@ int evs_select_cache_grow(EvsSelectCache *self, int nclasses)
     if (nclasses <= self->nclasses)
         return 0;
     double **d = realloc(self->dist, sizeof(double *) * (size_t)nclasses);
-    if (!d)
+    if (d)
+        self->dist = d;
+    int *u = realloc(self->uses, sizeof(int) * (size_t)nclasses);
+    if (u)
+        self->uses = u;
+    if (!d || !u)
         return evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
     memset(d + self->nclasses, 0, sizeof(double *) * (size_t)(nclasses - self->nclasses));
-    self->dist = d;
+    memset(u + self->nclasses, 0, sizeof(int) * (size_t)(nclasses - self->nclasses));
     self->nclasses = nclasses;
     return 0;
 }
@@ -117,7 +127,10 @@ int evs_select_units_cached(const EvsGeoGraph *g, const int *cls, int nphones, c
             int k = cls[i + 1];
             const int *cn = cand + cand_off[k];
             int mn = cand_off[k + 1] - cand_off[k];
-            if (cache && cache->nclasses == nclasses) {
+            /* a set queried once (a rare phone context) only needs the
+             * distances to this phone's candidates, which stops early; one
+             * queried again gets all its distances kept */
+            if (cache && cache->nclasses == nclasses && (cache->dist[k] || cache->uses[k]++ > 0)) {
                 if (!cache->dist[k]) {
                     if (!(cache->dist[k] = malloc(sizeof(double) * n))) {
                         rc = evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
