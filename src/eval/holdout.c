@@ -129,6 +129,12 @@ typedef struct Clip {
     EvsLabels *phones;
 } Clip;
 
+static void clip_drop_frames(Clip *c)
+{
+    for (int i = 0; i < c->n; i++)
+        evs_image_free(&c->canon[i]);
+}
+
 static void clip_clear(Clip *c)
 {
     for (int i = 0; i < c->n; i++)
@@ -1126,57 +1132,59 @@ int evs_eval_run(const char *model, const char *const *videos, int nvideos, cons
         snprintf(res.sys_name[o->nalphas + b], 32, "%s", bn[b]);
         res.sys_alpha[o->nalphas + b] = 0;
     }
+    /* Labels first (another sentence's labels drive the lip-sync check), then
+     * one clip at a time: register, score, drop its frames, so memory does
+     * not grow with the number of held-out clips. */
+    EvsProgress *pg = evs_progress_new("labels", nvideos);
+    for (int i = 0; i < nvideos; i++) {
+        find_labels(o->labels, videos[i], res.clips[i].name, lp, sizeof(lp));
+        if ((rc = load_phones(&al, videos[i], lp, &clips[i].phones)) < 0) {
+            evs_progress_free(&pg);
+            goto end;
+        }
+        evs_progress_update(pg, i + 1);
+    }
+    evs_progress_free(&pg);
+    if ((rc = ctx_init(&x, m, o)) < 0)
+        goto end;
+    res.traj_coef = x.artic;
     int nreg = 0;
-    EvsProgress *pg = evs_progress_new("registering", nvideos);
+    pg = evs_progress_new("evaluating", nvideos);
     for (int i = 0; i < nvideos; i++) {
         if ((rc = register_clip(m, videos[i], o, &clips[i], &res.clips[i])) < 0) {
             evs_progress_free(&pg);
             goto end;
         }
-        if (res.clips[i].registered) {
-            find_labels(o->labels, videos[i], res.clips[i].name, lp, sizeof(lp));
-            if ((rc = load_phones(&al, videos[i], lp, &clips[i].phones)) < 0) {
-                evs_progress_free(&pg);
-                goto end;
-            }
-            nreg++;
-        }
-        evs_progress_update(pg, i + 1);
-    }
-    evs_progress_free(&pg);
-    for (int i = 0; nreg && i < nvideos; i++)
-        if (!res.clips[i].registered)
+        if (!res.clips[i].registered) {
             evs_warn("eval", "%s: not registered: %s; not scored", videos[i], res.clips[i].reason);
-    if (!nreg) {
-        rc = evs_fail(EVS_ERR_NOFACE, "eval",
-                      "%s: none of the %d held-out clips could be registered to the model "
-                      "(first: %s)",
-                      videos[0], nvideos, res.clips[0].reason);
-        goto end;
-    }
-    if ((rc = ctx_init(&x, m, o)) < 0)
-        goto end;
-    res.traj_coef = x.artic;
-    pg = evs_progress_new("scoring", nreg);
-    for (int i = 0, done = 0; i < nvideos; i++) {
-        if (!res.clips[i].registered)
+            evs_progress_update(pg, i + 1);
             continue;
+        }
+        nreg++;
         Clip *others[8];
         int no = 0;
         /* spread over the list: neighbours in a sorted GRID list are near
          * the same sentence ("bin blue at f two now" / "... three soon") */
         for (int j = 1; j <= o->mismatches && no < 8 && nvideos > 1; j++) {
             int k = (i + (j * nvideos) / (o->mismatches + 1)) % nvideos;
-            for (int t = 0; t < nvideos && (k == i || !res.clips[k].registered); t++)
+            if (k == i)
                 k = (k + 1) % nvideos;
-            if (k != i && res.clips[k].registered)
-                others[no++] = &clips[k];
+            others[no++] = &clips[k];
         }
         if ((rc = score_clip(&x, &res, i, &clips[i], others, no)) < 0) {
             evs_progress_free(&pg);
             goto end;
         }
-        evs_progress_update(pg, ++done);
+        clip_drop_frames(&clips[i]);
+        evs_progress_update(pg, i + 1);
+    }
+    if (!nreg) {
+        evs_progress_free(&pg);
+        rc = evs_fail(EVS_ERR_NOFACE, "eval",
+                      "%s: none of the %d held-out clips could be registered to the model "
+                      "(first: %s)",
+                      videos[0], nvideos, res.clips[0].reason);
+        goto end;
     }
     evs_progress_free(&pg);
     rc = evs__eval_report_write(&res, o->outdir);
