@@ -373,7 +373,10 @@ int evs_synth_new(EvsSynth **out, const EvsModel *m, const EvsSynthParams *p)
     /* runs of consecutive nodes (consecutive frames of one recording): the
      * phone occurrence (dwell of long phones) and the whole recording (edge
      * silences, upper-face walk) */
-    int best_lo = 0, best_len = 0;
+    /* the upper face prefers the longest run of the recording whose
+     * appearance plans show (the source frame's), so by default it is
+     * exactly real; another recording's only when that one is much shorter */
+    int best_lo = 0, best_len = 0, app_lo = 0, app_len = 0;
     for (int k = 0; k < nn;) {
         int e = k;
         while (e + 1 < nn && consecutive(m, s->g2f[e]) && s->g2f[e + 1] == s->g2f[e] + 1)
@@ -382,8 +385,12 @@ int evs_synth_new(EvsSynth **out, const EvsModel *m, const EvsSynthParams *p)
             s->edge_lo[j] = k, s->edge_hi[j] = e;
         if (e - k + 1 > best_len)
             best_len = e - k + 1, best_lo = k;
+        if (m->frames[s->g2f[k]].clip == s->app_clip && e - k + 1 > app_len)
+            app_len = e - k + 1, app_lo = k;
         k = e + 1;
     }
+    if (2 * app_len >= best_len)
+        best_lo = app_lo, best_len = app_len;
     /* the walk is in frame indices: a run of consecutive nodes is one of
      * consecutive frames */
     s->walk_lo = s->g2f[best_lo], s->walk_hi = s->g2f[best_lo + best_len - 1];
