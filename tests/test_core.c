@@ -1,4 +1,5 @@
-/* Core: option tables, error recording, atomic output, image conversion. */
+/* Core: option tables, error recording, atomic output, image conversion,
+ * raster drawing. */
 #include "check.h"
 #include "evs_core.h"
 
@@ -130,11 +131,84 @@ static void test_images(void)
     EVS_CHECK(evs_image_alloc(&rgb, 0, 3, EVS_PIX_GRAY8) == EVS_ERR_INVAL && rgb == NULL);
 }
 
+static int painted(const EvsImage *im, const uint8_t rgb[3])
+{
+    int n = 0;
+    for (int y = 0; y < im->height; y++)
+        for (int x = 0; x < im->width; x++)
+            n += EVS_IMG_U8(im, x, y, 0) == rgb[0] && EVS_IMG_U8(im, x, y, 1) == rgb[1] &&
+                 EVS_IMG_U8(im, x, y, 2) == rgb[2];
+    return n;
+}
+
+static int is(const EvsImage *im, int x, int y, const uint8_t rgb[3])
+{
+    return !memcmp(&EVS_IMG_U8(im, x, y, 0), rgb, 3);
+}
+
+/* Pixel counts are closed forms of the pen shapes, so a change of pen,
+ * clipping or dash phase shows as a wrong count. */
+static void test_draw(void)
+{
+    static const uint8_t red[3] = {220, 30, 30}, blue[3] = {30, 60, 220}, zero[3] = {0, 0, 0};
+    EvsImage *im = NULL, *g = NULL;
+    EVS_CHECK(evs_image_alloc(&im, 40, 30, EVS_PIX_RGB24) == 0);
+    if (!im)
+        return;
+
+    evs_draw_pixel(im, 3, 4, red);
+    evs_draw_pixel(im, -1, 4, red);
+    evs_draw_pixel(im, 40, 4, red);
+    evs_draw_pixel(im, 3, 30, red);
+    EVS_CHECK(is(im, 3, 4, red) && painted(im, red) == 1);
+    EVS_CHECK(evs_image_alloc(&g, 4, 4, EVS_PIX_GRAY8) == 0);
+    if (g) {
+        evs_draw_pixel(g, 1, 1, red); /* another format: left alone */
+        EVS_CHECK(EVS_IMG_U8(g, 1, 1, 0) == 0);
+    }
+    evs_image_free(&g);
+
+    memset(im->data, 0, im->stride * (size_t)im->height);
+    evs_draw_line(im, 5, 10, 15, 10, red, 1); /* both ends included */
+    EVS_CHECK(painted(im, red) == 11 && is(im, 5, 10, red) && is(im, 15, 10, red));
+    evs_draw_line(im, 0, 0, 7, 7, blue, 2); /* square pen hangs right and down */
+    EVS_CHECK(is(im, 0, 0, blue) && is(im, 8, 8, blue) && is(im, 1, 0, blue) &&
+              !is(im, 2, 0, blue) && painted(im, blue) == 9 + 2 * 8);
+
+    memset(im->data, 0, im->stride * (size_t)im->height);
+    evs_draw_line_round(im, 10, 10, 20, 10, red, 1, 0); /* 3 rows, one more pixel each end */
+    EVS_CHECK(painted(im, red) == 3 * 11 + 2 && is(im, 9, 10, red) && is(im, 21, 10, red) &&
+              !is(im, 9, 9, red) && is(im, 10, 9, red));
+    memset(im->data, 0, im->stride * (size_t)im->height);
+    evs_draw_line_round(im, 2, 5, 30, 5, red, 0, 3); /* on 2-4, 8-10, ..., 26-28 */
+    EVS_CHECK(painted(im, red) == 5 * 3 && is(im, 2, 5, red) && is(im, 4, 5, red) &&
+              !is(im, 5, 5, red) && !is(im, 7, 5, red) && is(im, 8, 5, red) && is(im, 28, 5, red) &&
+              !is(im, 29, 5, red) && !is(im, 30, 5, red));
+
+    memset(im->data, 0, im->stride * (size_t)im->height);
+    evs_draw_disc(im, 20.4, 15.4, 4, blue); /* 49 lattice points within radius 4 */
+    EVS_CHECK(painted(im, blue) == 49 && is(im, 20, 11, blue) && is(im, 24, 15, blue) &&
+              !is(im, 24, 16, blue) && !is(im, 23, 18, blue) && is(im, 22, 18, blue));
+    evs_draw_disc(im, 0, 0, 4, red); /* a quarter inside the image */
+    EVS_CHECK(painted(im, red) == 17);
+    evs_draw_disc(im, 3, 3, 0, red);
+    EVS_CHECK(painted(im, red) == 18);
+
+    /* Garbage coordinates and sizes must return, not hang or write outside. */
+    memset(im->data, 0, im->stride * (size_t)im->height);
+    evs_draw_line(im, NAN, 0, 1e30, -1e30, red, 1000000);
+    evs_draw_line_round(im, -1e30, NAN, 5, 5, red, 1000000, -3);
+    evs_draw_disc(im, NAN, INFINITY, 1000000, red);
+    EVS_CHECK(painted(im, zero) + painted(im, red) == 40 * 30);
+    evs_image_free(&im);
+}
+
 int main(void)
 {
     test_options();
     test_errors();
     test_atomic();
     test_images();
+    test_draw();
     return EVS_CHECK_DONE();
 }

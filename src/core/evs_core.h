@@ -170,6 +170,13 @@ void evs_draw_pixel(EvsImage *img, int x, int y, const uint8_t rgb[3]);
  *  @param pen side of the square pen in pixels (1 = thin). */
 void evs_draw_line(EvsImage *img, double x0, double y0, double x1, double y1,
                    const uint8_t rgb[3], int pen);
+/** The same line drawn with a round pen centred on it, solid or dashed.
+ *  @param radius pen radius in pixels (0 = thin, 1 = a 3-pixel plus).
+ *  @param dash   dash and gap length in line steps (0 = solid). */
+void evs_draw_line_round(EvsImage *img, double x0, double y0, double x1, double y1,
+                         const uint8_t rgb[3], int radius, int dash);
+/** Filled disc: every pixel within @p radius of the rounded centre, clipped. */
+void evs_draw_disc(EvsImage *img, double x, double y, int radius, const uint8_t rgb[3]);
 
 /* --------------------------------------------------------- atomic output */
 

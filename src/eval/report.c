@@ -436,48 +436,24 @@ end:
 
 /* ---------------------------------------------------------------- plots */
 
-typedef struct Rgb {
-    uint8_t r, g, b;
-} Rgb;
+static const uint8_t RED[3] = {220, 30, 30}, BLUE[3] = {30, 60, 220}, GREEN[3] = {20, 150, 40},
+                     PURPLE[3] = {140, 40, 170}, ORANGE[3] = {240, 140, 0}, BLACK[3] = {0, 0, 0},
+                     GREY[3] = {200, 200, 200};
 
-static const Rgb RED = {220, 30, 30}, BLUE = {30, 60, 220}, GREEN = {20, 150, 40},
-                 PURPLE = {140, 40, 170}, ORANGE = {240, 140, 0}, BLACK = {0, 0, 0},
-                 GREY = {200, 200, 200};
+/* Curves use a 3-pixel round pen; baselines are dashed so they read apart
+ * from the full method's curve at a glance. */
+enum { PEN = 1, DASH = 6, DOT = 4 };
 
-static Rgb sys_colour(const EvsEvalResult *r, int s)
+static const uint8_t *sys_colour(const EvsEvalResult *r, int s)
 {
     int b = s - r->opts->nalphas;
     return b < 0 ? RED : b == 0 ? BLUE : b == 1 ? GREEN : b == 2 ? PURPLE : ORANGE;
 }
 
-static void put(EvsImage *im, int x, int y, Rgb c)
+static void line(EvsImage *im, double x0, double y0, double x1, double y1, const uint8_t c[3],
+                 int dashed)
 {
-    if (x < 0 || y < 0 || x >= im->width || y >= im->height)
-        return;
-    uint8_t *p = &EVS_IMG_U8(im, x, y, 0);
-    p[0] = c.r, p[1] = c.g, p[2] = c.b;
-}
-
-static void line(EvsImage *im, double x0, double y0, double x1, double y1, Rgb c, int dashed)
-{
-    int n = (int)(fmax(fabs(x1 - x0), fabs(y1 - y0)) * 2) + 1;
-    for (int i = 0; i <= n; i++) {
-        if (dashed && (i / 12) % 2)
-            continue;
-        double t = (double)i / n, x = x0 + t * (x1 - x0), y = y0 + t * (y1 - y0);
-        for (int dy = -1; dy <= 1; dy++)
-            for (int dx = -1; dx <= 1; dx++)
-                if (abs(dx) + abs(dy) <= 1)
-                    put(im, (int)lround(x) + dx, (int)lround(y) + dy, c);
-    }
-}
-
-static void dot(EvsImage *im, double x, double y, Rgb c)
-{
-    for (int dy = -4; dy <= 4; dy++)
-        for (int dx = -4; dx <= 4; dx++)
-            if (dx * dx + dy * dy <= 16)
-                put(im, (int)lround(x) + dx, (int)lround(y) + dy, c);
+    evs_draw_line_round(im, x0, y0, x1, y1, c, PEN, dashed ? DASH : 0);
 }
 
 typedef struct Panel {
@@ -564,7 +540,7 @@ static int plot_alpha(const EvsEvalResult *r, const char *path)
                      py(&p, v[s + 1]), RED, 0);
         for (int s = 0; s < na; s++)
             if (isfinite(v[s]))
-                dot(im, px(&p, r->sys_alpha[s]), py(&p, v[s]), RED);
+                evs_draw_disc(im, px(&p, r->sys_alpha[s]), py(&p, v[s]), DOT, RED);
     }
     rc = evs_image_write(path, im);
     evs_image_free(&im);
