@@ -1,17 +1,19 @@
 /* The versioned model file: magic "EVSMODEL", u32 format version, then
  * typed sections (4-byte tag, u64 length, payload, CRC-32 of tag+length+
  * payload), little-endian, float32 data, terminated by an "END " section.
- * Unknown tags are skipped so later additions stay readable. */
+ * Unknown tags are skipped so later additions stay readable. The byte-level
+ * description for readers of the file is docs/MODEL_FORMAT.md. */
 #include "evs_model.h"
 #include "model_internal.h"
 
 #include <libavutil/crc.h>
+#include <stddef.h>
 #include <stdlib.h>
 #include <string.h>
 
 #define MAGIC "EVSMODEL"
 
-/* ------------------------------------------------------------ writer */
+/* ------------------------------------------------------------ bytes out */
 
 typedef struct Buf {
     uint8_t *p;
@@ -51,35 +53,114 @@ static void put_u64(Buf *b, uint64_t v)
     put_u32(b, (uint32_t)(v >> 32));
 }
 
-static void put_i32(Buf *b, int v)
+/* ------------------------------------------------------------ layouts */
+
+/* The fixed-layout records of the file, as tables of (type on disk, count,
+ * offset in the struct). The writer and the reader walk the same table, so
+ * the two cannot drift apart, and docs/MODEL_FORMAT.md mirrors them. */
+typedef enum { T_I32, T_F32, T_F64, T_NAME } Type;
+
+typedef struct Field {
+    Type type;
+    int count; /* elements; for T_NAME the bytes of the NUL-padded array */
+    size_t off;
+} Field;
+
+// clang-format off
+#define I32(S, f)    {T_I32, 1, offsetof(S, f)}
+#define F32(S, f, n) {T_F32, n, offsetof(S, f)}
+#define F64(S, f)    {T_F64, 1, offsetof(S, f)}
+#define NAME(S, f)   {T_NAME, (int)sizeof(((S *)0)->f), offsetof(S, f)}
+// clang-format on
+#define LAYOUT(t) t, (int)(sizeof(t) / sizeof(t[0]))
+
+static const Field geom_layout[] = {
+    I32(EvsModel, width),     I32(EvsModel, height),    F32(EvsModel, face_box, 4),
+    F64(EvsModel, fps),       I32(EvsModel, src_width), I32(EvsModel, src_height),
+    I32(EvsModel, nregions),  I32(EvsModel, mouth),     I32(EvsModel, nframes),
+    I32(EvsModel, nsegments), I32(EvsModel, nunits),    I32(EvsModel, nclips),
+    I32(EvsModel, nphones),   I32(EvsModel, nvisemes),  I32(EvsModel, lost_frames),
+    NAME(EvsModel, phoneset),
+};
+/* The head of a REGN section; its arrays follow (see serialise). */
+static const Field region_layout[] = {
+    NAME(EvsRegion, name),
+    I32(EvsRegion, npix),
+    I32(EvsRegion, rank),
+    F64(EvsRegion, energy),
+};
+static const Field frame_layout[] = {
+    I32(EvsFrame, clip),        I32(EvsFrame, index), F64(EvsFrame, time),   F32(EvsFrame, warp, 4),
+    F32(EvsFrame, residual, 1), I32(EvsFrame, phone), I32(EvsFrame, viseme), I32(EvsFrame, segment),
+};
+static const Field segment_layout[] = {
+    I32(EvsSegment, clip),   F64(EvsSegment, start), F64(EvsSegment, end),  I32(EvsSegment, phone),
+    I32(EvsSegment, viseme), I32(EvsSegment, first), I32(EvsSegment, last),
+};
+static const Field unit_layout[] = {
+    I32(EvsUnit, frame),
+    I32(EvsUnit, segment),
+    I32(EvsUnit, phone),
+    I32(EvsUnit, viseme),
+};
+/* Plain arrays are records of one element. */
+static const Field f32_layout[] = {{T_F32, 1, 0}};
+static const Field i32_layout[] = {{T_I32, 1, 0}};
+
+_Static_assert(sizeof(float) == 4 && sizeof(int) == 4,
+               "the file's 32-bit words map onto float and int");
+
+static size_t type_bytes(Type t)
 {
-    put_u32(b, (uint32_t)v);
+    return t == T_F64 ? 8 : t == T_NAME ? 1 : 4;
 }
 
-static void put_f32(Buf *b, float f)
+/* Bytes of one record on disk. */
+static size_t layout_bytes(const Field *f, int nf)
 {
-    uint32_t v;
-    memcpy(&v, &f, 4);
-    put_u32(b, v);
+    size_t n = 0;
+    for (int i = 0; i < nf; i++)
+        n += type_bytes(f[i].type) * (size_t)f[i].count;
+    return n;
 }
 
-static void put_f64(Buf *b, double d)
+/* ------------------------------------------------------------ writer */
+
+static void put_record(Buf *b, const void *rec, const Field *f, int nf)
 {
-    uint64_t v;
-    memcpy(&v, &d, 8);
-    put_u64(b, v);
+    for (int i = 0; i < nf; i++) {
+        const char *p = (const char *)rec + f[i].off;
+        if (f[i].type == T_NAME) {
+            size_t len = strnlen(p, (size_t)f[i].count - 1);
+            put(b, p, len);
+            for (size_t k = len; k < (size_t)f[i].count; k++)
+                put(b, "", 1);
+            continue;
+        }
+        for (int k = 0; k < f[i].count; k++) {
+            if (f[i].type == T_F64) {
+                uint64_t v;
+                memcpy(&v, p + 8 * k, 8);
+                put_u64(b, v);
+            } else {
+                uint32_t v;
+                memcpy(&v, p + 4 * k, 4);
+                put_u32(b, v);
+            }
+        }
+    }
+}
+
+/* n records of `size` bytes each, laid out as `f`. */
+static void put_array(Buf *b, const void *v, size_t n, size_t size, const Field *f, int nf)
+{
+    for (size_t i = 0; i < n; i++)
+        put_record(b, (const char *)v + i * size, f, nf);
 }
 
 static void put_f32v(Buf *b, const float *v, size_t n)
 {
-    for (size_t i = 0; i < n; i++)
-        put_f32(b, v[i]);
-}
-
-static void put_i32v(Buf *b, const int *v, size_t n)
-{
-    for (size_t i = 0; i < n; i++)
-        put_i32(b, v[i]);
+    put_array(b, v, n, sizeof(float), LAYOUT(f32_layout));
 }
 
 static void put_str(Buf *b, const char *s)
@@ -87,13 +168,6 @@ static void put_str(Buf *b, const char *s)
     size_t n = s ? strlen(s) : 0;
     put_u32(b, (uint32_t)n);
     put(b, s, n);
-}
-
-static void put_fixed(Buf *b, const char *s, size_t n)
-{
-    char tmp[64] = {0};
-    snprintf(tmp, sizeof(tmp), "%s", s);
-    put(b, tmp, n);
 }
 
 /* Sections are opened with a placeholder length, patched when closed. */
@@ -125,22 +199,7 @@ static void serialise(const EvsModel *m, Buf *b)
     put_u32(b, 0);
 
     s = sec_open(b, "GEOM");
-    put_i32(b, m->width);
-    put_i32(b, m->height);
-    put_f32v(b, m->face_box, 4);
-    put_f64(b, m->fps);
-    put_i32(b, m->src_width);
-    put_i32(b, m->src_height);
-    put_i32(b, m->nregions);
-    put_i32(b, m->mouth);
-    put_i32(b, m->nframes);
-    put_i32(b, m->nsegments);
-    put_i32(b, m->nunits);
-    put_i32(b, m->nclips);
-    put_i32(b, m->nphones);
-    put_i32(b, m->nvisemes);
-    put_i32(b, m->lost_frames);
-    put_fixed(b, m->phoneset, 32);
+    put_record(b, m, LAYOUT(geom_layout));
     sec_close(b, s);
 
     s = sec_open(b, "MASK");
@@ -157,59 +216,32 @@ static void serialise(const EvsModel *m, Buf *b)
     for (int r = 0; r < m->nregions; r++) {
         const EvsRegion *R = &m->regions[r];
         s = sec_open(b, "REGN");
-        put_fixed(b, R->name, 16);
-        put_i32(b, R->npix);
-        put_i32(b, R->rank);
-        put_f64(b, R->energy);
+        put_record(b, R, LAYOUT(region_layout));
         put_f32v(b, R->weight, npx);
-        put_i32v(b, R->pix, R->npix);
-        put_f32v(b, R->mean, R->dim);
-        put_f32v(b, R->sv, R->rank);
+        put_array(b, R->pix, (size_t)R->npix, sizeof(int), LAYOUT(i32_layout));
+        put_f32v(b, R->mean, (size_t)R->dim);
+        put_f32v(b, R->sv, (size_t)R->rank);
         put_f32v(b, R->basis, (size_t)R->dim * R->rank);
         put_f32v(b, R->coeffs, (size_t)R->rank * m->nframes);
         sec_close(b, s);
     }
 
     s = sec_open(b, "FRAM");
-    for (int n = 0; n < m->nframes; n++) {
-        const EvsFrame *f = &m->frames[n];
-        put_i32(b, f->clip);
-        put_i32(b, f->index);
-        put_f64(b, f->time);
-        put_f32v(b, f->warp, 4);
-        put_f32(b, f->residual);
-        put_i32(b, f->phone);
-        put_i32(b, f->viseme);
-        put_i32(b, f->segment);
-    }
+    put_array(b, m->frames, (size_t)m->nframes, sizeof(EvsFrame), LAYOUT(frame_layout));
     sec_close(b, s);
 
     s = sec_open(b, "SEGM");
-    for (int i = 0; i < m->nsegments; i++) {
-        const EvsSegment *g = &m->segments[i];
-        put_i32(b, g->clip);
-        put_f64(b, g->start);
-        put_f64(b, g->end);
-        put_i32(b, g->phone);
-        put_i32(b, g->viseme);
-        put_i32(b, g->first);
-        put_i32(b, g->last);
-    }
+    put_array(b, m->segments, (size_t)m->nsegments, sizeof(EvsSegment), LAYOUT(segment_layout));
     sec_close(b, s);
 
     s = sec_open(b, "UNIT");
-    for (int i = 0; i < m->nunits; i++) {
-        put_i32(b, m->units[i].frame);
-        put_i32(b, m->units[i].segment);
-        put_i32(b, m->units[i].phone);
-        put_i32(b, m->units[i].viseme);
-    }
+    put_array(b, m->units, (size_t)m->nunits, sizeof(EvsUnit), LAYOUT(unit_layout));
     sec_close(b, s);
 
     s = sec_open(b, "CLIP");
     for (int c = 0; c < m->nclips; c++) {
-        put_i32(b, m->clip_frames[c]);
-        put_i32(b, m->clip_lost[c]);
+        put_u32(b, (uint32_t)m->clip_frames[c]);
+        put_u32(b, (uint32_t)m->clip_lost[c]);
         put_str(b, m->clip_names[c]);
     }
     sec_close(b, s);
@@ -297,33 +329,6 @@ static int get_u32(Cur *c, uint32_t *v)
     return 0;
 }
 
-static int get_i32(Cur *c, int *v)
-{
-    uint32_t u = 0;
-    int rc = get_u32(c, &u);
-    *v = (int)u;
-    return rc;
-}
-
-static int get_f32(Cur *c, float *f)
-{
-    uint32_t u = 0;
-    int rc = get_u32(c, &u);
-    memcpy(f, &u, 4);
-    return rc;
-}
-
-static int get_f64(Cur *c, double *d)
-{
-    uint32_t lo = 0, hi = 0;
-    int rc;
-    if ((rc = get_u32(c, &lo)) < 0 || (rc = get_u32(c, &hi)) < 0)
-        return rc;
-    uint64_t v = (uint64_t)hi << 32 | lo;
-    memcpy(d, &v, 8);
-    return 0;
-}
-
 static int get_bytes(Cur *c, void *dst, size_t n)
 {
     if (c->n - c->off < n)
@@ -333,39 +338,9 @@ static int get_bytes(Cur *c, void *dst, size_t n)
     return 0;
 }
 
-/* Allocate and read n floats; the size check comes first so a corrupt
- * count cannot make us allocate gigabytes. */
-static int get_f32v(Cur *c, float **v, size_t n)
-{
-    int rc;
-    *v = NULL;
-    if ((rc = need(c, n, 4)) < 0)
-        return rc;
-    *v = malloc(sizeof(float) * (n ? n : 1));
-    if (!*v)
-        return evs_fail(EVS_ERR_NOMEM, "model", "%s: out of memory", c->name);
-    for (size_t i = 0; i < n; i++)
-        get_f32(c, &(*v)[i]);
-    return 0;
-}
-
-static int get_i32v(Cur *c, int **v, size_t n)
-{
-    int rc;
-    *v = NULL;
-    if ((rc = need(c, n, 4)) < 0)
-        return rc;
-    *v = malloc(sizeof(int) * (n ? n : 1));
-    if (!*v)
-        return evs_fail(EVS_ERR_NOMEM, "model", "%s: out of memory", c->name);
-    for (size_t i = 0; i < n; i++)
-        get_i32(c, &(*v)[i]);
-    return 0;
-}
-
 static int get_str(Cur *c, char **s)
 {
-    uint32_t n;
+    uint32_t n = 0;
     int rc;
     *s = NULL;
     if ((rc = get_u32(c, &n)) < 0 || (rc = need(c, n, 1)) < 0)
@@ -408,6 +383,68 @@ static int get_fixed(Cur *c, char *dst, size_t n)
     return 0;
 }
 
+static int get_record(Cur *c, void *rec, const Field *f, int nf)
+{
+    int rc;
+    /* One length check for the whole record keeps the loop below free of them. */
+    if ((rc = need(c, 1, layout_bytes(f, nf))) < 0)
+        return rc;
+    for (int i = 0; i < nf; i++) {
+        char *p = (char *)rec + f[i].off;
+        if (f[i].type == T_NAME) {
+            if ((rc = get_fixed(c, p, (size_t)f[i].count)) < 0)
+                return rc;
+            continue;
+        }
+        for (int k = 0; k < f[i].count; k++) {
+            if (f[i].type == T_F64) {
+                uint64_t v = rd_u32(c->p + c->off) | (uint64_t)rd_u32(c->p + c->off + 4) << 32;
+                memcpy(p + 8 * k, &v, 8);
+                c->off += 8;
+            } else {
+                uint32_t v = rd_u32(c->p + c->off);
+                memcpy(p + 4 * k, &v, 4);
+                c->off += 4;
+            }
+        }
+    }
+    return 0;
+}
+
+/* Allocate n zeroed records of `size` bytes (one spare, so that n = 0 still
+ * gives a pointer) and read them. The length check comes first so a corrupt
+ * count cannot make us allocate gigabytes. NULL with *rc set on failure. */
+static void *get_array(Cur *c, size_t n, size_t size, const Field *f, int nf, int *rc)
+{
+    if ((*rc = need(c, n, layout_bytes(f, nf))) < 0)
+        return NULL;
+    char *v = calloc(n + 1, size);
+    if (!v) {
+        *rc = evs_fail(EVS_ERR_NOMEM, "model", "%s: out of memory", c->name);
+        return NULL;
+    }
+    /* Plain word arrays, most of the file's bytes, skip the per-field walk
+     * (it cost a fifth more load time). */
+    if (nf == 1 && f[0].count == 1 && type_bytes(f[0].type) == 4 && size == 4) {
+        for (size_t i = 0; i < n; i++, c->off += 4) {
+            uint32_t w = rd_u32(c->p + c->off);
+            memcpy(v + 4 * i, &w, 4);
+        }
+        return v;
+    }
+    for (size_t i = 0; i < n; i++)
+        if ((*rc = get_record(c, v + i * size, f, nf)) < 0) {
+            free(v);
+            return NULL;
+        }
+    return v;
+}
+
+static float *get_f32v(Cur *c, size_t n, int *rc)
+{
+    return get_array(c, n, sizeof(float), LAYOUT(f32_layout), rc);
+}
+
 static int count_ok(Cur *c, int v, const char *what)
 {
     if (v < 0)
@@ -418,18 +455,7 @@ static int count_ok(Cur *c, int v, const char *what)
 static int read_geom(Cur *c, EvsModel *m)
 {
     int rc;
-    if ((rc = get_i32(c, &m->width)) < 0 || (rc = get_i32(c, &m->height)) < 0)
-        return rc;
-    for (int i = 0; i < 4; i++)
-        if ((rc = get_f32(c, &m->face_box[i])) < 0)
-            return rc;
-    if ((rc = get_f64(c, &m->fps)) < 0 || (rc = get_i32(c, &m->src_width)) < 0 ||
-        (rc = get_i32(c, &m->src_height)) < 0 || (rc = get_i32(c, &m->nregions)) < 0 ||
-        (rc = get_i32(c, &m->mouth)) < 0 || (rc = get_i32(c, &m->nframes)) < 0 ||
-        (rc = get_i32(c, &m->nsegments)) < 0 || (rc = get_i32(c, &m->nunits)) < 0 ||
-        (rc = get_i32(c, &m->nclips)) < 0 || (rc = get_i32(c, &m->nphones)) < 0 ||
-        (rc = get_i32(c, &m->nvisemes)) < 0 || (rc = get_i32(c, &m->lost_frames)) < 0 ||
-        (rc = get_fixed(c, m->phoneset, 32)) < 0)
+    if ((rc = get_record(c, m, LAYOUT(geom_layout))) < 0)
         return rc;
     if (m->width <= 0 || m->height <= 0 || m->width > 4096 || m->height > 4096)
         return evs_fail(EVS_ERR_FORMAT, "model", "%s: bad canonical frame %dx%d", c->name, m->width,
@@ -460,9 +486,9 @@ static int read_bkgd(Cur *c, EvsModel *m)
     if (!(m->background = malloc(npx * 3)))
         return evs_fail(EVS_ERR_NOMEM, "model", "%s: out of memory", c->name);
     get_bytes(c, m->background, npx * 3);
-    for (int i = 0; i < 4; i++)
-        if ((rc = get_f32(c, &m->source_warp[i])) < 0)
-            return rc;
+    static const Field warp_layout[] = {F32(EvsModel, source_warp, 4)};
+    if ((rc = get_record(c, m, LAYOUT(warp_layout))) < 0)
+        return rc;
     size_t sn = (size_t)m->src_width * m->src_height * 3;
     if (sn && c->off < c->n) {
         if ((rc = need(c, sn, 1)) < 0)
@@ -478,76 +504,19 @@ static int read_region(Cur *c, EvsModel *m, EvsRegion *R)
 {
     size_t npx = (size_t)m->width * m->height;
     int rc;
-    if ((rc = get_fixed(c, R->name, 16)) < 0 || (rc = get_i32(c, &R->npix)) < 0 ||
-        (rc = get_i32(c, &R->rank)) < 0 || (rc = get_f64(c, &R->energy)) < 0)
+    if ((rc = get_record(c, R, LAYOUT(region_layout))) < 0)
         return rc;
     if (R->npix < 1 || (size_t)R->npix > npx || R->rank < 0 || R->rank > EVS__MAX_RANK)
         return evs_fail(EVS_ERR_FORMAT, "model", "%s: region %s: bad size %d or rank %d", c->name,
                         R->name, R->npix, R->rank);
     R->dim = 3 * R->npix;
-    if ((rc = get_f32v(c, &R->weight, npx)) < 0 || (rc = get_i32v(c, &R->pix, R->npix)) < 0 ||
-        (rc = get_f32v(c, &R->mean, R->dim)) < 0 || (rc = get_f32v(c, &R->sv, R->rank)) < 0 ||
-        (rc = get_f32v(c, &R->basis, (size_t)R->dim * R->rank)) < 0 ||
-        (rc = get_f32v(c, &R->coeffs, (size_t)R->rank * m->nframes)) < 0)
+    if (!(R->weight = get_f32v(c, npx, &rc)) ||
+        !(R->pix = get_array(c, (size_t)R->npix, sizeof(int), LAYOUT(i32_layout), &rc)) ||
+        !(R->mean = get_f32v(c, (size_t)R->dim, &rc)) ||
+        !(R->sv = get_f32v(c, (size_t)R->rank, &rc)) ||
+        !(R->basis = get_f32v(c, (size_t)R->dim * R->rank, &rc)) ||
+        !(R->coeffs = get_f32v(c, (size_t)R->rank * m->nframes, &rc)))
         return rc;
-    return 0;
-}
-
-static int read_frames(Cur *c, EvsModel *m)
-{
-    int rc;
-    if ((rc = need(c, (size_t)m->nframes, 48)) < 0)
-        return rc;
-    if (!(m->frames = calloc((size_t)m->nframes + 1, sizeof(EvsFrame))))
-        return evs_fail(EVS_ERR_NOMEM, "model", "%s: out of memory", c->name);
-    for (int n = 0; n < m->nframes; n++) {
-        EvsFrame *f = &m->frames[n];
-        get_i32(c, &f->clip);
-        get_i32(c, &f->index);
-        get_f64(c, &f->time);
-        for (int i = 0; i < 4; i++)
-            get_f32(c, &f->warp[i]);
-        get_f32(c, &f->residual);
-        get_i32(c, &f->phone);
-        get_i32(c, &f->viseme);
-        get_i32(c, &f->segment);
-    }
-    return 0;
-}
-
-static int read_segments(Cur *c, EvsModel *m)
-{
-    int rc;
-    if ((rc = need(c, (size_t)m->nsegments, 36)) < 0)
-        return rc;
-    if (!(m->segments = calloc((size_t)m->nsegments + 1, sizeof(EvsSegment))))
-        return evs_fail(EVS_ERR_NOMEM, "model", "%s: out of memory", c->name);
-    for (int i = 0; i < m->nsegments; i++) {
-        EvsSegment *g = &m->segments[i];
-        get_i32(c, &g->clip);
-        get_f64(c, &g->start);
-        get_f64(c, &g->end);
-        get_i32(c, &g->phone);
-        get_i32(c, &g->viseme);
-        get_i32(c, &g->first);
-        get_i32(c, &g->last);
-    }
-    return 0;
-}
-
-static int read_units(Cur *c, EvsModel *m)
-{
-    int rc;
-    if ((rc = need(c, (size_t)m->nunits, 16)) < 0)
-        return rc;
-    if (!(m->units = calloc((size_t)m->nunits + 1, sizeof(EvsUnit))))
-        return evs_fail(EVS_ERR_NOMEM, "model", "%s: out of memory", c->name);
-    for (int i = 0; i < m->nunits; i++) {
-        get_i32(c, &m->units[i].frame);
-        get_i32(c, &m->units[i].segment);
-        get_i32(c, &m->units[i].phone);
-        get_i32(c, &m->units[i].viseme);
-    }
     return 0;
 }
 
@@ -562,7 +531,8 @@ static int read_clips(Cur *c, EvsModel *m)
     if (!m->clip_frames || !m->clip_lost || !m->clip_names)
         return evs_fail(EVS_ERR_NOMEM, "model", "%s: out of memory", c->name);
     for (int i = 0; i < m->nclips; i++)
-        if ((rc = get_i32(c, &m->clip_frames[i])) < 0 || (rc = get_i32(c, &m->clip_lost[i])) < 0 ||
+        if ((rc = get_record(c, &m->clip_frames[i], LAYOUT(i32_layout))) < 0 ||
+            (rc = get_record(c, &m->clip_lost[i], LAYOUT(i32_layout))) < 0 ||
             (rc = get_str(c, &m->clip_names[i])) < 0)
             return rc;
     return 0;
@@ -628,19 +598,21 @@ static int parse(const uint8_t *p, size_t size, const char *name, EvsModel *m)
             rc = read_geom(&c, m);
             break;
         case S_MASK:
-            rc = get_f32v(&c, &m->face_mask, npx);
+            m->face_mask = get_f32v(&c, npx, &rc);
             break;
         case S_BKGD:
             rc = read_bkgd(&c, m);
             break;
         case S_FRAM:
-            rc = read_frames(&c, m);
+            m->frames =
+                get_array(&c, (size_t)m->nframes, sizeof(EvsFrame), LAYOUT(frame_layout), &rc);
             break;
         case S_SEGM:
-            rc = read_segments(&c, m);
+            m->segments = get_array(&c, (size_t)m->nsegments, sizeof(EvsSegment),
+                                    LAYOUT(segment_layout), &rc);
             break;
         case S_UNIT:
-            rc = read_units(&c, m);
+            m->units = get_array(&c, (size_t)m->nunits, sizeof(EvsUnit), LAYOUT(unit_layout), &rc);
             break;
         case S_CLIP:
             rc = read_clips(&c, m);
