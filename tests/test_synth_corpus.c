@@ -6,6 +6,7 @@
 #include "check.h"
 #include "evs_media.h"
 #include "evs_synth.h"
+#include "test_synth_fixture.h"
 
 #include <dirent.h>
 #include <stdint.h>
@@ -13,17 +14,6 @@
 #include <unistd.h>
 
 #define NCLIPS 8
-
-static char dir[256];
-
-static const char *tmp(const char *name)
-{
-    static char buf[64][512];
-    static int k;
-    k = (k + 1) % 64;
-    snprintf(buf[k], sizeof(buf[k]), "%s/%s", dir, name);
-    return buf[k];
-}
 
 /* phone labels of training clip c, from the model's phone occurrences,
  * times scaled by @p scale */
@@ -70,20 +60,6 @@ static double clip_error(const EvsModel *m, const EvsSynthPlan *p, int c)
     return cnt ? sum / cnt : NAN;
 }
 
-static double path_length(const EvsSynthPlan *p)
-{
-    double L = 0;
-    for (int f = 1; f < p->nframes; f++) {
-        double s = 0;
-        for (int j = 0; j < p->mouth_rank; j++) {
-            double d = p->mouth[f * p->mouth_rank + j] - p->mouth[(f - 1) * p->mouth_rank + j];
-            s += d * d;
-        }
-        L += sqrt(s);
-    }
-    return L;
-}
-
 int main(void)
 {
     const char *evs = getenv("EVS");
@@ -91,8 +67,7 @@ int main(void)
     char cmd[16384], vids[NCLIPS + 1][256];
     if (!evs)
         EVS_SKIP("EVS (path of the evs binary) not set; run through ctest");
-    snprintf(dir, sizeof(dir), "/tmp/evs-test-synthc-XXXXXX");
-    if (!mkdtemp(dir))
+    if (fx_dir_make("evs-test-synthc") < 0)
         EVS_SKIP("no temporary directory");
     /* the first NCLIPS bundled clips (sorted) train; the next one is held out */
     {
@@ -106,16 +81,18 @@ int main(void)
             free(names[i]);
         }
         free(names);
-        if (k <= NCLIPS)
+        if (k <= NCLIPS) {
+            fx_dir_remove();
             EVS_SKIP("fewer than %d bundled clips in %s", NCLIPS + 1, vdir);
+        }
     }
     int len = snprintf(cmd, sizeof(cmd), "'%s' build -q -o '%s' --labels '%s/align'", evs,
-                       tmp("m.evsm"), corpus);
+                       fx_tmp("m.evsm"), corpus);
     for (int i = 0; i < NCLIPS; i++)
         len += snprintf(cmd + len, sizeof(cmd) - len, " '%s/video/%s'", corpus, vids[i]);
     EVS_CHECK_MSG(system(cmd) == 0, "evs build failed: %s", cmd);
     EvsModel *m = NULL;
-    EVS_CHECK(evs_model_load(tmp("m.evsm"), &m) == 0);
+    EVS_CHECK(evs_model_load(fx_tmp("m.evsm"), &m) == 0);
     if (!m)
         return EVS_CHECK_DONE();
     evs_log_set_level(EVS_LOG_QUIET);
@@ -130,19 +107,12 @@ int main(void)
             EvsSynthPlan *p = NULL;
             EVS_CHECK(evs_synth_plan_new(s, l, alphas[a], 25, 0, &p) == 0);
             if (p)
-                plen[a] += path_length(p);
+                plen[a] += fx_path_length(p);
             evs_synth_plan_free(&p);
         }
         evs_labels_free(&l);
     }
-    double d2 = 0;
-    for (int a = 0; a < 5; a++) {
-        int rank = 0;
-        for (int b = 0; b < 5; b++)
-            rank += plen[b] < plen[a];
-        d2 += (rank - a) * (rank - a);
-    }
-    double rho = 1 - 6 * d2 / (5 * 24.0);
+    double rho = fx_rho5(plen);
     fprintf(stderr, "mouth path length by alpha 0..1: %.1f %.1f %.1f %.1f %.1f, Spearman %.2f\n",
             plen[0], plen[1], plen[2], plen[3], plen[4], rho);
     EVS_CHECK(rho >= 0.9);
@@ -182,15 +152,15 @@ int main(void)
                  (int)(strlen(vids[NCLIPS]) - 4), vids[NCLIPS]);
         EvsSynthOpts o;
         evs_synth_opts_default(&o);
-        o.model = tmp("m.evsm");
+        o.model = fx_tmp("m.evsm");
         o.labels = heldlab;
         o.onto = held;
-        o.output = tmp("onto.mp4");
+        o.output = fx_tmp("onto.mp4");
         o.alpha = 0.3;
         int rc = evs_synth_run(&o);
         EVS_CHECK_MSG(rc == 0, "--onto: %s", evs_error_message());
         EvsMediaInfo a, b;
-        EVS_CHECK(evs_media_probe(held, &a) == 0 && evs_media_probe(tmp("onto.mp4"), &b) == 0);
+        EVS_CHECK(evs_media_probe(held, &a) == 0 && evs_media_probe(fx_tmp("onto.mp4"), &b) == 0);
         EVS_CHECK(a.nframes == b.nframes && b.has_audio);
         EVS_CHECK(b.width == a.width && b.height == a.height);
 
@@ -200,26 +170,24 @@ int main(void)
         EvsWriterOpts wo = {.width = 160, .height = 120, .fps_num = 25, .fps_den = 1, .crf = 20};
         evs_image_alloc(&img, 160, 120, EVS_PIX_RGB24);
         memset(img->data, 90, img->stride * 120);
-        EVS_CHECK(evs_video_writer_new(&w, tmp("noface.mp4"), &wo) == 0);
+        EVS_CHECK(evs_video_writer_new(&w, fx_tmp("noface.mp4"), &wo) == 0);
         for (int f = 0; f < 10; f++)
             evs_video_writer_add_frame(w, img);
         EVS_CHECK(evs_video_writer_finish(&w) == 0);
         evs_image_free(&img);
-        o.onto = tmp("noface.mp4");
+        o.onto = fx_tmp("noface.mp4");
         o.audio = held;
-        o.output = tmp("bad.mp4");
+        o.output = fx_tmp("bad.mp4");
         evs_error_clear();
         rc = evs_synth_run(&o);
         EVS_CHECK(rc == EVS_ERR_NOFACE);
         EVS_CHECK(evs_error_message() && strstr(evs_error_message(), "no face"));
         struct stat st;
-        EVS_CHECK(stat(tmp("bad.mp4"), &st) != 0);
+        EVS_CHECK(stat(fx_tmp("bad.mp4"), &st) != 0);
     }
 
     evs_synth_free(&s);
     evs_model_free(&m);
-    snprintf(cmd, sizeof(cmd), "rm -rf '%s'", dir);
-    if (system(cmd) != 0)
-        fprintf(stderr, "could not remove %s\n", dir);
+    fx_dir_remove();
     return EVS_CHECK_DONE();
 }

@@ -1,33 +1,107 @@
-/* A tiny synthetic personal model for the synthesis tests: a 40x32 face
+/* Shared set-up of the synthesis tests: a seeded PRNG, a scratch directory,
+ * measures of a plan, and a tiny synthetic personal model: a 40x32 face
  * with a mouth and an upper-face region, ARPAbet labels, and mouth
  * coefficients that cluster by viseme class with smooth coarticulation,
- * the structure the real GRID models have. Written with evs_model_save so
- * the pipeline reads it like any model. */
+ * the structure the real GRID models have. Tests write it with
+ * evs_model_save so the pipeline reads it like any model. Everything is
+ * static inline so a test takes only the parts it uses. */
 #ifndef EVS_TEST_SYNTH_FIXTURE_H
 #define EVS_TEST_SYNTH_FIXTURE_H
 
 #include <math.h>
 #include <stdint.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
-#include "evs_model.h"
+#include "evs_synth.h"
 
+/* ------------------------------------------------------------ PRNG */
+
+/* xorshift64; each test seeds it so its inputs stay the same run to run. */
 static uint64_t fx_rng = 0x853c49e6748fea9bull;
-static double fx_urand(void)
+static inline void fx_seed(uint64_t seed)
+{
+    fx_rng = seed;
+}
+static inline double fx_urand(void)
 {
     fx_rng ^= fx_rng << 13;
     fx_rng ^= fx_rng >> 7;
     fx_rng ^= fx_rng << 17;
     return (fx_rng >> 11) * (1.0 / 9007199254740992.0);
 }
-static double fx_nrand(void)
+static inline double fx_nrand(void)
 {
     double u = fx_urand() + 1e-12, v = fx_urand();
     return sqrt(-2 * log(u)) * cos(6.283185307179586 * v);
 }
 
-static char *fx_strdup(const char *s)
+/* ------------------------------------------------------------ scratch directory */
+
+static char fx_dir[256];
+
+/* A fresh directory /tmp/<prefix>-XXXXXX. @return 0, or -1 (errno set). */
+static inline int fx_dir_make(const char *prefix)
+{
+    snprintf(fx_dir, sizeof(fx_dir), "/tmp/%s-XXXXXX", prefix);
+    return mkdtemp(fx_dir) ? 0 : -1;
+}
+
+/* fx_dir/name. Every call gets its own buffer (a ring of 256), because
+ * option structs keep pointing at the strings. */
+static inline const char *fx_tmp(const char *name)
+{
+    static char buf[256][512];
+    static int k;
+    k = (k + 1) % 256;
+    snprintf(buf[k], sizeof(buf[k]), "%s/%s", fx_dir, name);
+    return buf[k];
+}
+
+static inline void fx_dir_remove(void)
+{
+    char cmd[600];
+    snprintf(cmd, sizeof(cmd), "rm -rf '%s'", fx_dir);
+    if (system(cmd) != 0)
+        fprintf(stderr, "could not remove %s\n", fx_dir);
+}
+
+/* ------------------------------------------------------------ plan measures */
+
+/* Length of the mouth trajectory in coefficient space: what emphasis
+ * (paper II-E) is meant to raise. */
+static inline double fx_path_length(const EvsSynthPlan *p)
+{
+    double L = 0;
+    for (int f = 1; f < p->nframes; f++) {
+        double s = 0;
+        for (int j = 0; j < p->mouth_rank; j++) {
+            double d = p->mouth[f * p->mouth_rank + j] - p->mouth[(f - 1) * p->mouth_rank + j];
+            s += d * d;
+        }
+        L += sqrt(s);
+    }
+    return L;
+}
+
+/* Spearman rank correlation of v[0..4] with their index (alpha rising),
+ * assuming no ties. */
+static inline double fx_rho5(const double v[5])
+{
+    double d2 = 0;
+    for (int a = 0; a < 5; a++) {
+        int rank = 0;
+        for (int b = 0; b < 5; b++)
+            rank += v[b] < v[a];
+        d2 += (rank - a) * (rank - a);
+    }
+    return 1 - 6 * d2 / (5 * 24.0);
+}
+
+/* ------------------------------------------------------------ model */
+
+static inline char *fx_strdup(const char *s)
 {
     char *d = malloc(strlen(s) + 1);
     strcpy(d, s);
@@ -42,7 +116,7 @@ static const char *const fx_classes[] = {"V1", "V2", "V3", "V4", "A", "B", "C",
                                          "D",  "E",  "F",  "G",  "H", "S"};
 
 /* @param drop_class: a class id given no units (-1: none) */
-static EvsModel *fixture_model(int nclips, int frames_per_clip, int rank, int drop_class)
+static inline EvsModel *fixture_model(int nclips, int frames_per_clip, int rank, int drop_class)
 {
     const int W = 40, H = 32, NP = (int)(sizeof(fx_phones) / sizeof(fx_phones[0]));
     EvsModel *m = calloc(1, sizeof(*m));

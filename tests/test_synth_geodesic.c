@@ -2,23 +2,10 @@
  * seeded random point sets, for the complete graph and the k-NN graph. */
 #include "check.h"
 #include "evs_synth.h"
+#include "test_synth_fixture.h"
 
 #include <stdint.h>
 #include <stdlib.h>
-
-static uint64_t rng_state = 0x9e3779b97f4a7c15ull;
-static double urand(void)
-{
-    rng_state ^= rng_state << 13;
-    rng_state ^= rng_state >> 7;
-    rng_state ^= rng_state << 17;
-    return (rng_state >> 11) * (1.0 / 9007199254740992.0);
-}
-static double nrand(void)
-{
-    double u = urand() + 1e-12, v = urand();
-    return sqrt(-2 * log(u)) * cos(6.283185307179586 * v);
-}
 
 /* Gaussian mixture: a few far-apart clusters, so a k-NN graph would split */
 static float *mixture(int n, int dim, int nclusters, double spread)
@@ -27,11 +14,11 @@ static float *mixture(int n, int dim, int nclusters, double spread)
     double centre[8][16];
     for (int c = 0; c < nclusters; c++)
         for (int d = 0; d < dim; d++)
-            centre[c][d] = spread * nrand();
+            centre[c][d] = spread * fx_nrand();
     for (int j = 0; j < n; j++) {
-        int c = (int)(urand() * nclusters);
+        int c = (int)(fx_urand() * nclusters);
         for (int d = 0; d < dim; d++)
-            x[j * dim + d] = (float)(centre[c][d] + nrand());
+            x[j * dim + d] = (float)(centre[c][d] + fx_nrand());
     }
     return x;
 }
@@ -89,9 +76,9 @@ static void check_graph(const EvsGeoGraph *g, const char *what)
     for (int trial = 0; trial < 20; trial++) {
         int src[3], tgt[4];
         for (int k = 0; k < 3; k++)
-            src[k] = (int)(urand() * n);
+            src[k] = (int)(fx_urand() * n);
         for (int k = 0; k < 4; k++)
-            tgt[k] = (int)(urand() * n);
+            tgt[k] = (int)(fx_urand() * n);
         EVS_CHECK(evs_geograph_dijkstra(g, src, 3, tgt, 4, dist, NULL) == 0);
         for (int k = 0; k < 4; k++) {
             double want = INFINITY;
@@ -116,6 +103,7 @@ static void check_graph(const EvsGeoGraph *g, const char *what)
 
 int main(void)
 {
+    fx_seed(0x9e3779b97f4a7c15ull);
     int n = 70, dim = 5;
     float *x = mixture(n, dim, 4, 12.0);
     EvsGeoGraph *g = NULL;

@@ -11,18 +11,6 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
-static char dir[256];
-
-static const char *tmp(const char *name)
-{
-    /* every call gets its own buffer: options keep pointing at them */
-    static char buf[256][512];
-    static int k;
-    k = (k + 1) % 256;
-    snprintf(buf[k], sizeof(buf[k]), "%s/%s", dir, name);
-    return buf[k];
-}
-
 static void write_text(const char *path, const char *text)
 {
     FILE *f = fopen(path, "w");
@@ -52,7 +40,7 @@ static int count_files(const char *d)
 /* no leftovers (temporaries or partial outputs) in the work directory */
 static int count_stray(void)
 {
-    DIR *dd = opendir(dir);
+    DIR *dd = opendir(fx_dir);
     int n = 0;
     struct dirent *e;
     while ((e = readdir(dd)))
@@ -66,20 +54,6 @@ static int count_stray(void)
 
 static const char *SENT = "0.00\t0.40\tsil\n0.40\t0.50\tB\n0.50\t0.70\tAA\n0.70\t0.80\tT\n"
                           "0.80\t0.95\tS\n0.95\t1.10\tIY\n1.10\t1.20\tM\n1.20\t1.60\tsil\n";
-
-static double path_length(const EvsSynthPlan *p)
-{
-    double L = 0;
-    for (int f = 1; f < p->nframes; f++) {
-        double s = 0;
-        for (int j = 0; j < p->mouth_rank; j++) {
-            double d = p->mouth[f * p->mouth_rank + j] - p->mouth[(f - 1) * p->mouth_rank + j];
-            s += d * d;
-        }
-        L += sqrt(s);
-    }
-    return L;
-}
 
 static int run_bad(EvsSynthOpts *o, int want_rc, const char *want_msg)
 {
@@ -95,14 +69,13 @@ static int run_bad(EvsSynthOpts *o, int want_rc, const char *want_msg)
 
 int main(void)
 {
-    snprintf(dir, sizeof(dir), "/tmp/evs-test-synth-XXXXXX");
-    if (!mkdtemp(dir))
+    if (fx_dir_make("evs-test-synth") < 0)
         EVS_SKIP("no temporary directory");
     evs_log_set_level(EVS_LOG_QUIET);
 
     EvsModel *m = fixture_model(6, 60, 6, -1);
-    EVS_CHECK(evs_model_save(m, tmp("tiny.evsm")) == 0);
-    write_text(tmp("sent.tsv"), SENT);
+    EVS_CHECK(evs_model_save(m, fx_tmp("tiny.evsm")) == 0);
+    write_text(fx_tmp("sent.tsv"), SENT);
 
     /* speech of exactly the label duration, mono 16 kHz */
     int rate = 16000;
@@ -110,27 +83,27 @@ int main(void)
     float *pcm = malloc(sizeof(float) * ns);
     for (int64_t i = 0; i < ns; i++)
         pcm[i] = (float)(0.3 * sin(2 * 3.14159265 * 220 * i / rate));
-    EVS_CHECK(evs_audio_write_wav(tmp("speech.wav"), pcm, ns, rate, 1) == 0);
+    EVS_CHECK(evs_audio_write_wav(fx_tmp("speech.wav"), pcm, ns, rate, 1) == 0);
 
     /* ---- full run: mp4 + PNG frames */
     EvsSynthOpts o;
     evs_synth_opts_default(&o);
-    o.model = tmp("tiny.evsm");
-    o.labels = tmp("sent.tsv");
-    o.audio = tmp("speech.wav");
-    o.output = tmp("out.mp4");
-    o.frames_dir = tmp("frames");
+    o.model = fx_tmp("tiny.evsm");
+    o.labels = fx_tmp("sent.tsv");
+    o.audio = fx_tmp("speech.wav");
+    o.output = fx_tmp("out.mp4");
+    o.frames_dir = fx_tmp("frames");
     o.alpha = 0.5;
     int rc = evs_synth_run(&o);
     EVS_CHECK_MSG(rc == 0, "synth run: %s", evs_error_message());
-    EVS_CHECK(count_files(tmp("frames")) == 40); /* 1.6 s x 25 fps */
+    EVS_CHECK(count_files(fx_tmp("frames")) == 40); /* 1.6 s x 25 fps */
     EvsMediaInfo info;
-    EVS_CHECK(evs_media_probe(tmp("out.mp4"), &info) == 0);
+    EVS_CHECK(evs_media_probe(fx_tmp("out.mp4"), &info) == 0);
     EVS_CHECK(info.nframes == 40 && info.width == 64 && info.height == 48);
     EVS_CHECK(info.has_audio);
     float *back = NULL;
     int64_t nback = 0;
-    EVS_CHECK(evs_audio_load(tmp("out.mp4"), rate, 1, &back, &nback) == 0);
+    EVS_CHECK(evs_audio_load(fx_tmp("out.mp4"), rate, 1, &back, &nback) == 0);
     fprintf(stderr, "video %.3f s, audio %.3f s\n", info.nframes / 25.0, (double)nback / rate);
     EVS_CHECK(fabs((double)nback / rate - info.nframes / 25.0) <= 1.0 / 25);
     free(back);
@@ -140,7 +113,7 @@ int main(void)
         EvsImage *a = NULL, *b = NULL;
         char p[600];
         for (int f = 0; f < 40; f++) {
-            snprintf(p, sizeof(p), "%s/frame%05d.png", tmp("frames"), f);
+            snprintf(p, sizeof(p), "%s/frame%05d.png", fx_tmp("frames"), f);
             EVS_CHECK(evs_image_read(p, EVS_PIX_RGB24, &b) == 0);
             if (a && b) {
                 size_t diff = 0;
@@ -158,31 +131,31 @@ int main(void)
     o.frames_dir = NULL;
     o.fps = 30;
     EVS_CHECK(evs_synth_run(&o) == 0);
-    EVS_CHECK(evs_media_probe(tmp("out.mp4"), &info) == 0 && info.nframes == 48);
+    EVS_CHECK(evs_media_probe(fx_tmp("out.mp4"), &info) == 0 && info.nframes == 48);
     o.fps = 0;
 
     /* ---- the `evs say MODEL` path: phones and speech in memory */
     {
         EvsLabels *mem = NULL;
-        EVS_CHECK(evs_labels_load(tmp("sent.tsv"), NULL, &mem) == 0);
+        EVS_CHECK(evs_labels_load(fx_tmp("sent.tsv"), NULL, &mem) == 0);
         EvsSynthOpts om;
         evs_synth_opts_default(&om);
-        om.model = tmp("tiny.evsm");
+        om.model = fx_tmp("tiny.evsm");
         om.phones = mem;
         om.pcm = pcm, om.pcm_samples = ns, om.pcm_rate = rate;
-        om.output = tmp("mem.mp4");
+        om.output = fx_tmp("mem.mp4");
         om.alpha = 1;
         EVS_CHECK_MSG(evs_synth_run(&om) == 0, "in-memory run: %s", evs_error_message());
-        EVS_CHECK(evs_media_probe(tmp("mem.mp4"), &info) == 0 && info.nframes == 40 &&
+        EVS_CHECK(evs_media_probe(fx_tmp("mem.mp4"), &info) == 0 && info.nframes == 40 &&
                   info.has_audio);
         evs_labels_free(&mem);
-        unlink(tmp("mem.mp4"));
+        unlink(fx_tmp("mem.mp4"));
     }
 
     /* ---- emphasis: mouth path length rises with alpha (timing fixed) */
     EvsSynth *s = NULL;
     EvsLabels *lab = NULL;
-    EVS_CHECK(evs_labels_load(tmp("sent.tsv"), NULL, &lab) == 0);
+    EVS_CHECK(evs_labels_load(fx_tmp("sent.tsv"), NULL, &lab) == 0);
     EVS_CHECK(evs_synth_new(&s, m, NULL) == 0);
     /* summed over a few seeded 30-phone sentences: one short sentence has
      * too few phones for the order statistics to separate reliably */
@@ -204,7 +177,7 @@ int main(void)
             EVS_CHECK(evs_synth_plan_new(s, rl, alphas[a], 25, 0, &p) == 0);
             EVS_CHECK(p && p->nframes == (int)lround((t + 0.3) * 25));
             if (p)
-                len[a] += path_length(p);
+                len[a] += fx_path_length(p);
             evs_synth_plan_free(&p);
         }
         evs_labels_free(&rl);
@@ -217,18 +190,8 @@ int main(void)
     }
     fprintf(stderr, "mouth path length by alpha: %.2f %.2f %.2f %.2f %.2f\n", len[0], len[1],
             len[2], len[3], len[4]);
-    {
-        /* Spearman rank correlation with alpha (no ties expected) */
-        double d2 = 0;
-        for (int a = 0; a < 5; a++) {
-            int rank = 0;
-            for (int b = 0; b < 5; b++)
-                rank += len[b] < len[a];
-            d2 += (rank - a) * (rank - a);
-        }
-        double rho = 1 - 6 * d2 / (5 * 24.0);
-        EVS_CHECK_MSG(rho >= 0.9, "Spearman %.2f", rho);
-    }
+    double rho = fx_rho5(len);
+    EVS_CHECK_MSG(rho >= 0.9, "Spearman %.2f", rho);
     /* ---- ablations change the output, keep the count */
     {
         EvsSynthParams ps[3];
@@ -272,8 +235,8 @@ int main(void)
     {
         EvsModel *m2 = fixture_model(6, 60, 6, 9); /* no F (dental) units */
         EvsLabels *l2 = NULL;
-        write_text(tmp("th.tsv"), "0\t0.3\tsil\n0.3\t0.45\tTH\n0.45\t0.6\tIY\n0.6\t0.9\tsil\n");
-        EVS_CHECK(evs_labels_load(tmp("th.tsv"), NULL, &l2) == 0);
+        write_text(fx_tmp("th.tsv"), "0\t0.3\tsil\n0.3\t0.45\tTH\n0.45\t0.6\tIY\n0.6\t0.9\tsil\n");
+        EVS_CHECK(evs_labels_load(fx_tmp("th.tsv"), NULL, &l2) == 0);
         EVS_CHECK(evs_synth_new(&s, m2, NULL) == 0);
         EvsSynthPlan *p = NULL;
         EVS_CHECK(evs_synth_plan_new(s, l2, 0, 25, 0, &p) == 0);
@@ -285,60 +248,59 @@ int main(void)
     }
 
     /* ---- bad input: one line, the right code, no output left behind */
-    unlink(tmp("out.mp4"));
-    o.output = tmp("bad.mp4");
+    unlink(fx_tmp("out.mp4"));
+    o.output = fx_tmp("bad.mp4");
     o.frames_dir = NULL;
     o.alpha = 1.5;
     EVS_CHECK(run_bad(&o, EVS_ERR_RANGE, "alpha"));
     o.alpha = -0.1;
     EVS_CHECK(run_bad(&o, EVS_ERR_RANGE, "alpha"));
     o.alpha = 0.5;
-    write_text(tmp("unknown.tsv"), "0\t0.3\tsil\n0.3\t0.5\tB\n0.5\t0.7\tXYZ\n0.7\t1\tsil\n");
-    o.labels = tmp("unknown.tsv");
-    EVS_CHECK(run_bad(&o, EVS_ERR_NOTFOUND, "unknown.tsv:3"));
-    write_text(tmp("unsorted.tsv"), "0\t0.3\tsil\n0.5\t0.7\tB\n0.3\t0.5\tAA\n");
-    o.labels = tmp("unsorted.tsv");
-    EVS_CHECK(run_bad(&o, EVS_ERR_FORMAT, "unsorted"));
-    write_text(tmp("overlap.tsv"), "0\t0.3\tsil\n0.2\t0.5\tB\n");
-    o.labels = tmp("overlap.tsv");
-    EVS_CHECK(run_bad(&o, EVS_ERR_FORMAT, "overlap"));
-    write_text(tmp("zero.tsv"), "0\t0.3\tsil\n0.3\t0.3\tB\n0.3\t0.6\tsil\n");
-    o.labels = tmp("zero.tsv");
-    EVS_CHECK(run_bad(&o, EVS_ERR_FORMAT, "zero duration"));
-    write_text(tmp("neg.tsv"), "0\t0.3\tsil\n0.5\t0.4\tB\n");
-    o.labels = tmp("neg.tsv");
-    EVS_CHECK(run_bad(&o, EVS_ERR_FORMAT, "negative"));
-    write_text(tmp("empty.tsv"), "");
-    o.labels = tmp("empty.tsv");
-    EVS_CHECK(run_bad(&o, EVS_ERR_FORMAT, NULL));
-    write_text(tmp("long.tsv"), "0\t0.3\tsil\n0.3\t5000\tAA\n");
-    o.labels = tmp("long.tsv");
-    EVS_CHECK(run_bad(&o, EVS_ERR_RANGE, "limited"));
-    write_text(tmp("words.align"), "0 10000 sil\n10000 20000 bin\n20000 40000 sil\n");
-    o.labels = tmp("words.align");
+    static const struct {
+        const char *file, *text;
+        int rc;
+        const char *msg;
+    } bad_labels[] = {
+        {"unknown.tsv", "0\t0.3\tsil\n0.3\t0.5\tB\n0.5\t0.7\tXYZ\n0.7\t1\tsil\n", EVS_ERR_NOTFOUND,
+         "unknown.tsv:3"},
+        {"unsorted.tsv", "0\t0.3\tsil\n0.5\t0.7\tB\n0.3\t0.5\tAA\n", EVS_ERR_FORMAT, "unsorted"},
+        {"overlap.tsv", "0\t0.3\tsil\n0.2\t0.5\tB\n", EVS_ERR_FORMAT, "overlap"},
+        {"zero.tsv", "0\t0.3\tsil\n0.3\t0.3\tB\n0.3\t0.6\tsil\n", EVS_ERR_FORMAT, "zero duration"},
+        {"neg.tsv", "0\t0.3\tsil\n0.5\t0.4\tB\n", EVS_ERR_FORMAT, "negative"},
+        {"empty.tsv", "", EVS_ERR_FORMAT, NULL},
+        {"long.tsv", "0\t0.3\tsil\n0.3\t5000\tAA\n", EVS_ERR_RANGE, "limited"},
+    };
+    for (size_t k = 0; k < sizeof(bad_labels) / sizeof(bad_labels[0]); k++) {
+        write_text(fx_tmp(bad_labels[k].file), bad_labels[k].text);
+        o.labels = fx_tmp(bad_labels[k].file);
+        EVS_CHECK_MSG(run_bad(&o, bad_labels[k].rc, bad_labels[k].msg), "labels %s",
+                      bad_labels[k].file);
+    }
+    write_text(fx_tmp("words.align"), "0 10000 sil\n10000 20000 bin\n20000 40000 sil\n");
+    o.labels = fx_tmp("words.align");
     o.audio = NULL;
     EVS_CHECK(run_bad(&o, EVS_ERR_FORMAT, "word-level"));
-    o.labels = tmp("sent.tsv");
-    o.audio = tmp("speech.wav");
+    o.labels = fx_tmp("sent.tsv");
+    o.audio = fx_tmp("speech.wav");
     /* models: missing, truncated, newer version, a section dropped */
     {
-        FILE *f = fopen(tmp("tiny.evsm"), "rb");
+        FILE *f = fopen(fx_tmp("tiny.evsm"), "rb");
         fseek(f, 0, SEEK_END);
         long sz = ftell(f);
         fseek(f, 0, SEEK_SET);
         unsigned char *buf = malloc(sz);
         EVS_CHECK(fread(buf, 1, sz, f) == (size_t)sz);
         fclose(f);
-        FILE *g = fopen(tmp("trunc.evsm"), "wb");
+        FILE *g = fopen(fx_tmp("trunc.evsm"), "wb");
         fwrite(buf, 1, sz / 2, g);
         fclose(g);
         buf[8] = (unsigned char)(EVS_MODEL_VERSION + 1);
-        g = fopen(tmp("newer.evsm"), "wb");
+        g = fopen(fx_tmp("newer.evsm"), "wb");
         fwrite(buf, 1, sz, g);
         fclose(g);
         buf[8] = (unsigned char)EVS_MODEL_VERSION;
         /* after a 16-byte header, sections: tag(4) u64 length, payload, crc(4); drop BKGD */
-        g = fopen(tmp("nobkgd.evsm"), "wb");
+        g = fopen(fx_tmp("nobkgd.evsm"), "wb");
         fwrite(buf, 1, 16, g); /* magic, version, reserved */
         long p = 16;
         while (p + 12 <= sz) {
@@ -352,27 +314,24 @@ int main(void)
         }
         fclose(g);
         free(buf);
-        o.model = tmp("nosuch.evsm");
+        o.model = fx_tmp("nosuch.evsm");
         EVS_CHECK(run_bad(&o, EVS_ERROR(ENOENT), "nosuch.evsm"));
-        o.model = tmp("newer.evsm");
+        o.model = fx_tmp("newer.evsm");
         EVS_CHECK(run_bad(&o, EVS_ERR_VERSION, "newer.evsm"));
-        o.model = tmp("nobkgd.evsm");
+        o.model = fx_tmp("nobkgd.evsm");
         EVS_CHECK(run_bad(&o, EVS_ERR_FORMAT, "BKGD"));
-        o.model = tmp("trunc.evsm");
+        o.model = fx_tmp("trunc.evsm");
         EvsModel *bad = NULL;
-        int trc = evs_model_load(tmp("trunc.evsm"), &bad);
+        int trc = evs_model_load(fx_tmp("trunc.evsm"), &bad);
         EVS_CHECK(trc < 0 && bad == NULL);
         EVS_CHECK(run_bad(&o, trc, "trunc.evsm"));
     }
-    o.model = tmp("tiny.evsm");
+    o.model = fx_tmp("tiny.evsm");
     EVS_CHECK(count_stray() == 0);
 
     evs_labels_free(&lab);
     evs_model_free(&m);
     free(pcm);
-    char cmd[600];
-    snprintf(cmd, sizeof(cmd), "rm -rf '%s'", dir);
-    if (system(cmd) != 0)
-        fprintf(stderr, "could not remove %s\n", dir);
+    fx_dir_remove();
     return EVS_CHECK_DONE();
 }

@@ -3,22 +3,9 @@
  * problems. */
 #include "check.h"
 #include "evs_synth.h"
+#include "test_synth_fixture.h"
 
 #include <stdint.h>
-
-static uint64_t rng_state = 0x2545f4914f6cdd1dull;
-static double urand(void)
-{
-    rng_state ^= rng_state << 13;
-    rng_state ^= rng_state >> 7;
-    rng_state ^= rng_state << 17;
-    return (rng_state >> 11) * (1.0 / 9007199254740992.0);
-}
-static double nrand(void)
-{
-    double u = urand() + 1e-12, v = urand();
-    return sqrt(-2 * log(u)) * cos(6.283185307179586 * v);
-}
 
 typedef struct Problem {
     int n, dim, ncls, nph;
@@ -40,7 +27,7 @@ static void problem_make(Problem *p, int n, int dim, int ncls, int nph)
         int c = j % ncls;
         p->node_cls[j] = c;
         for (int d = 0; d < dim; d++)
-            p->x[j * dim + d] = (float)(3.0 * ((c >> (d % 3)) & 1) + nrand());
+            p->x[j * dim + d] = (float)(3.0 * ((c >> (d % 3)) & 1) + fx_nrand());
     }
     for (int j = 0; j < n; j++)
         p->off[p->node_cls[j] + 1]++;
@@ -51,7 +38,7 @@ static void problem_make(Problem *p, int n, int dim, int ncls, int nph)
         p->cand[p->off[p->node_cls[j]] + fill[p->node_cls[j]]++] = j;
     free(fill);
     for (int i = 0; i < nph; i++)
-        p->cls[i] = (int)(urand() * ncls);
+        p->cls[i] = (int)(fx_urand() * ncls);
     p->D = malloc(sizeof(double) * n * n);
     for (int i = 0; i < n; i++)
         for (int j = 0; j < n; j++) {
@@ -119,6 +106,7 @@ static void exhaustive(const Problem *p, double alpha, int *chosen, double *cost
 
 int main(void)
 {
+    fx_seed(0x2545f4914f6cdd1dull);
     double alphas[] = {0, 0.25, 0.5, 0.75, 1};
     int mismatches = 0, trials = 0, rule_bad = 0;
     double len_by_alpha[5] = {0};
