@@ -54,23 +54,6 @@ static double field(const EvsEvalScore *s, int k)
     return *(const double *)((const char *)s + fields[k].off);
 }
 
-/* Mean over scored clips of field k of system s (NaN values skipped). */
-static double sys_mean(const EvsEvalResult *r, int s, int k, int *n)
-{
-    double sum = 0;
-    int c = 0;
-    for (int i = 0; i < r->nclips; i++) {
-        if (!r->clips[i].registered)
-            continue;
-        double v = field(&r->clips[i].s[s], k);
-        if (isfinite(v))
-            sum += v, c++;
-    }
-    if (n)
-        *n = c;
-    return c ? sum / c : NAN;
-}
-
 static int field_index(const char *key)
 {
     for (int k = 0; k < NFIELDS; k++)
@@ -88,18 +71,39 @@ static double lipsync(const EvsEvalScore *s, int coef)
                      : s->mouth_rmse / s->mis_mouth_rmse;
 }
 
-static double lipsync_mean(const EvsEvalResult *r, int s, int coef)
+/* Field k of a clip's score or, for lip > 0, its lip-sync ratio of kind
+ * lip - 1: the one selector the means and the paired tests share. */
+static double clip_value(const EvsEvalScore *s, int k, int lip)
+{
+    return lip ? lipsync(s, lip - 1) : field(s, k);
+}
+
+/* Mean of clip_value over the scored clips of system s, NaN values skipped;
+ * *n (if given) receives how many were averaged. */
+static double clip_mean(const EvsEvalResult *r, int s, int k, int lip, int *n)
 {
     double sum = 0;
     int c = 0;
     for (int i = 0; i < r->nclips; i++) {
         if (!r->clips[i].registered)
             continue;
-        double v = lipsync(&r->clips[i].s[s], coef);
+        double v = clip_value(&r->clips[i].s[s], k, lip);
         if (isfinite(v))
             sum += v, c++;
     }
+    if (n)
+        *n = c;
     return c ? sum / c : NAN;
+}
+
+static double sys_mean(const EvsEvalResult *r, int s, int k, int *n)
+{
+    return clip_mean(r, s, k, 0, n);
+}
+
+static double lipsync_mean(const EvsEvalResult *r, int s, int coef)
+{
+    return clip_mean(r, s, 0, coef + 1, NULL);
 }
 
 static json_t *jnum(double v)
@@ -113,7 +117,7 @@ static int paired(const EvsEvalResult *r, int s, int k, int lip, double *out)
     int n = 0;
     for (int i = 0; i < r->nclips; i++)
         if (r->clips[i].registered)
-            out[n++] = lip ? lipsync(&r->clips[i].s[s], lip - 1) : field(&r->clips[i].s[s], k);
+            out[n++] = clip_value(&r->clips[i].s[s], k, lip);
     return n;
 }
 

@@ -3,14 +3,9 @@
 # words beyond the audio, overlapping words, a language without an acoustic
 # model asked for sphinx. Each prints one `evs:` line, exits 1 (2 for usage
 # errors) and leaves no output.
-set -u
-: "${EVS:?}" "${EVS_SRC:?}"
-data=$EVS_SRC/tests/data/grid_s1
-if [ ! -f "$data/video/bbaf2n.mpg" ]; then echo "SKIP: $data not bundled"; exit 77; fi
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
-fail=0
-mkdir "$tmp/out"
+. "$(dirname "$0")/lib.bash"
+need_data
+noise_extra='INFO:|ERROR:' # pocketsphinx's log lines
 clip=$data/video/bbaf2n.mpg
 
 # 3 s of digital silence, 16 kHz mono 16-bit WAV.
@@ -21,34 +16,16 @@ printf '0 25000 sil\n25000 50000 hello\n50000 75000 sil\n' > "$tmp/ok.align"
 printf '0 23750 sil\n23750 29500 bin\n29500 90000 blue\n' > "$tmp/long.align"
 printf '0 23750 sil\n23750 29500 bin\n29000 34000 blue\n' > "$tmp/overlap.align"
 
-expect_error() {
-  local want=$1 what=$2; shift 2
-  "$@" > "$tmp/stdout" 2> "$tmp/stderr"
-  local rc=$?
-  if [ $rc -ne "$want" ]; then echo "FAIL: $what: exit $rc (want $want)"; fail=1; fi
-  if [ "$(wc -l < "$tmp/stderr")" -ne 1 ] || ! grep -q '^evs: ' "$tmp/stderr"; then
-    echo "FAIL: $what: stderr is not one 'evs:' line:"; cat "$tmp/stderr"; fail=1
-  fi
-  if grep -qiE 'sanitizer|runtime error|INFO:|ERROR:' "$tmp/stderr"; then
-    echo "FAIL: $what: library noise or sanitizer report"; fail=1
-  fi
-  if [ -n "$(ls -A "$tmp/out")" ]; then
-    echo "FAIL: $what: left output: $(ls -A "$tmp/out")"; fail=1; rm -rf "${tmp:?}/out/"*
-  fi
-  echo "ok: $what: $(cat "$tmp/stderr")"
-}
-
-expect_error 1 "missing words file" "$EVS" align "$clip" --words "$tmp/nope.align" -o "$tmp/out/p.tsv"
-expect_error 1 "audio without speech" "$EVS" align "$tmp/silence.wav" --words "$tmp/ok.align" -o "$tmp/out/p.tsv"
-grep -q "silence.wav: no speech" "$tmp/stderr" || { echo "FAIL: no-speech message"; fail=1; }
-expect_error 1 "words beyond the audio" "$EVS" align "$clip" --words "$tmp/long.align" -o "$tmp/out/p.tsv"
-grep -q "long.align:3: word 'blue' ends at 3.600 s, beyond" "$tmp/stderr" \
-  || { echo "FAIL: beyond-audio message"; fail=1; }
-expect_error 1 "overlapping words" "$EVS" align "$clip" --words "$tmp/overlap.align" -o "$tmp/out/p.tsv"
-expect_error 1 "missing media" "$EVS" align "$tmp/none.mpg" --words "$tmp/ok.align" -o "$tmp/out/p.tsv"
-expect_error 1 "sphinx for Spanish" "$EVS" align "$clip" --words "$tmp/ok.align" --lang es --method sphinx -o "$tmp/out/p.tsv"
-expect_error 2 "unknown method" "$EVS" align "$clip" --words "$tmp/ok.align" --method hmm -o "$tmp/out/p.tsv"
-expect_error 2 "no words" "$EVS" align "$clip" -o "$tmp/out/p.tsv"
+expect_fail 1 "missing words file" "$EVS" align "$clip" --words "$tmp/nope.align" -o "$tmp/out/p.tsv"
+expect_fail 1 "audio without speech" "$EVS" align "$tmp/silence.wav" --words "$tmp/ok.align" -o "$tmp/out/p.tsv"
+expect_msg "no-speech message" "silence.wav: no speech"
+expect_fail 1 "words beyond the audio" "$EVS" align "$clip" --words "$tmp/long.align" -o "$tmp/out/p.tsv"
+expect_msg "beyond-audio message" "long.align:3: word 'blue' ends at 3.600 s, beyond"
+expect_fail 1 "overlapping words" "$EVS" align "$clip" --words "$tmp/overlap.align" -o "$tmp/out/p.tsv"
+expect_fail 1 "missing media" "$EVS" align "$tmp/none.mpg" --words "$tmp/ok.align" -o "$tmp/out/p.tsv"
+expect_fail 1 "sphinx for Spanish" "$EVS" align "$clip" --words "$tmp/ok.align" --lang es --method sphinx -o "$tmp/out/p.tsv"
+expect_fail 2 "unknown method" "$EVS" align "$clip" --words "$tmp/ok.align" --method hmm -o "$tmp/out/p.tsv"
+expect_fail 2 "no words" "$EVS" align "$clip" -o "$tmp/out/p.tsv"
 
 
 # Batch: one good, one without labels -> the good one is written, exit 1.

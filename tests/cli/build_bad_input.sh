@@ -3,13 +3,11 @@
 # shorter than their video, a corpus missing viseme classes (warnings with
 # counts), unknown phones, unmatched labels, unwritable output and a missing
 # -o (one-line errors). Labels are phone-level TSVs written here.
-set -u
-fail=0
+. "$(dirname "$0")/lib.bash"
+need_data
 check() { if ! eval "$2"; then echo "FAIL: $1"; fail=1; fi; }
-D="$EVS_SRC/tests/data/grid_s1/video"
-[ -f "$D/bbaf2n.mpg" ] || { echo "SKIP: bundled clips missing"; exit 77; }
-T=$(mktemp -d build_bad.XXXXXX)
-trap 'rm -rf "$T"' EXIT
+D=$data/video
+T=$tmp
 mkdir "$T/lab"
 printf '0.00\t0.60\tsil\n0.60\t0.80\tB\n0.80\t0.95\tIH\n0.95\t1.10\tN\n1.10\t3.00\tsil\n' >"$T/lab/bbaf2n.tsv"
 printf '0.00\t1.00\tsil\n1.00\t1.20\tM\n1.20\t3.60\tAA\n' >"$T/lab/bbbs4n.tsv"   # 0.6 s too long
@@ -29,24 +27,18 @@ check "model has 10 units" 'grep -Eq "^units: +10 in 13" <<<"$info"'
 check "info marks empty classes" 'grep -q "(none!)" <<<"$info"'
 
 printf '0.00\t1.00\tsil\n1.00\t2.00\tXYZZY\n' >"$T/lab/bbaf2n.tsv"
-"$EVS" build -o "$T/u.evsm" --labels "$T/lab/bbaf2n.tsv" "$D/bbaf2n.mpg" 2>"$T/err"; rc=$?
-check "unknown phone: exit 1" '[ $rc -eq 1 ]'
-check "unknown phone: one line naming it" '[ "$(wc -l <"$T/err")" -eq 1 ] && grep -q "XYZZY" "$T/err"'
-check "unknown phone: nothing written" '[ ! -e "$T/u.evsm" ]'
+expect_fail 1 "unknown phone" "$EVS" build -o "$T/out/u.evsm" --labels "$T/lab/bbaf2n.tsv" "$D/bbaf2n.mpg"
+expect_msg "unknown phone: named" "XYZZY"
 
 mkdir "$T/empty"
-"$EVS" build -o "$T/u.evsm" --labels "$T/empty" "$D/bbaf2n.mpg" 2>"$T/err"; rc=$?
-check "unmatched labels: exit 1, one line" '[ $rc -eq 1 ] && [ "$(wc -l <"$T/err")" -eq 1 ] && grep -q "no label file matches" "$T/err"'
-
-"$EVS" build -o /nonexistent-dir/m.evsm "$D/bbaf2n.mpg" 2>"$T/err"; rc=$?
-check "unwritable output: exit 1, one line" '[ $rc -eq 1 ] && [ "$(wc -l <"$T/err")" -eq 1 ] && grep -q "^evs: .*nonexistent-dir" "$T/err"'
-
-"$EVS" build "$D/bbaf2n.mpg" 2>"$T/err"; rc=$?
-check "no -o: exit 2" '[ $rc -eq 2 ]'
-"$EVS" build -o "$T/x.evsm" "$T/no-such.mpg" 2>"$T/err"; rc=$?
-check "missing video: exit 1, one line" '[ $rc -eq 1 ] && [ "$(wc -l <"$T/err")" -eq 1 ]'
-"$EVS" build -o "$T/x.evsm" --rank 0 "$D/bbaf2n.mpg" 2>"$T/err"; rc=$?
-check "rank 0: exit 1, one line" '[ $rc -eq 1 ] && [ "$(wc -l <"$T/err")" -eq 1 ] && grep -q -- "--rank" "$T/err"'
+expect_fail 1 "unmatched labels" "$EVS" build -o "$T/out/u.evsm" --labels "$T/empty" "$D/bbaf2n.mpg"
+expect_msg "unmatched labels: said" "no label file matches"
+expect_fail 1 "unwritable output" "$EVS" build -o /nonexistent-dir/m.evsm "$D/bbaf2n.mpg"
+expect_msg "unwritable output: named" "nonexistent-dir"
+expect_fail 2 "no -o" "$EVS" build "$D/bbaf2n.mpg"
+expect_fail 1 "missing video" "$EVS" build -o "$T/out/x.evsm" "$T/no-such.mpg"
+expect_fail 1 "rank 0" "$EVS" build -o "$T/out/x.evsm" --rank 0 "$D/bbaf2n.mpg"
+expect_msg "rank 0: names the option" "--rank"
 
 [ $fail -eq 0 ] && echo "build bad input OK"
 exit $fail

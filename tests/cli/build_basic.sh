@@ -2,20 +2,17 @@
 # `evs build` end to end on three bundled GRID s1 clips with their word
 # alignments (aligned to phones on the way), the report, `evs info`, region
 # masks fed back with --regions, and `evs info` refusing damaged files.
-set -u
-fail=0
+. "$(dirname "$0")/lib.bash"
+need_data
 check() { if ! eval "$2"; then echo "FAIL: $1"; fail=1; fi; }
-D="$EVS_SRC/tests/data/grid_s1"
-[ -f "$D/video/bbaf2n.mpg" ] || { echo "SKIP: bundled clips missing"; exit 77; }
-T=$(mktemp -d build_basic.XXXXXX)
-trap 'rm -rf "$T"' EXIT
-
+D=$data
+T=$tmp
 "$EVS" build -q -o "$T/m.evsm" --labels "$D/align" --report "$T/rep" \
   "$D/video/bbaf2n.mpg" "$D/video/bbbs4n.mpg" "$D/video/bgahzn.mpg" 2>"$T/err"; rc=$?
 check "build exits 0" '[ $rc -eq 0 ]'
 [ $rc -eq 0 ] || cat "$T/err"
 check "model written" '[ -s "$T/m.evsm" ]'
-check "no temporaries left" '[ "$(ls -A "$T" | grep -v -e "^m.evsm$" -e "^rep$" -e "^err$" | wc -l)" -eq 0 ]'
+check "no temporaries left" '[ "$(ls -A "$T" | grep -v -e "^m.evsm$" -e "^rep$" -e "^err$" -e "^out$" | wc -l)" -eq 0 ]'
 
 info=$("$EVS" info "$T/m.evsm"); rc=$?
 echo "$info"
@@ -48,15 +45,14 @@ check "unlabelled model says so" 'grep -q "unlabelled" <<<"$i2"'
 
 # Damaged files: one-line errors, exit 1.
 head -c 5000 "$T/m.evsm" >"$T/trunc.evsm"
-"$EVS" info "$T/trunc.evsm" >/dev/null 2>"$T/err"; rc=$?
-check "truncated: exit 1" '[ $rc -eq 1 ]'
-check "truncated: one line naming it" '[ "$(wc -l <"$T/err")" -eq 1 ] && grep -q "model: .*trunc.evsm: truncated" "$T/err"'
+expect_fail 1 "truncated" "$EVS" info "$T/trunc.evsm"
+expect_msg "truncated: says so" "evs: model: $T/trunc.evsm: truncated"
 cp "$T/m.evsm" "$T/flip.evsm"
 printf '\x55' | dd of="$T/flip.evsm" bs=1 seek=200000 conv=notrunc status=none
-"$EVS" info "$T/flip.evsm" >/dev/null 2>"$T/err"; rc=$?
-check "bit flip: exit 1, bad CRC" '[ $rc -eq 1 ] && grep -q "bad CRC" "$T/err"'
-"$EVS" info "$D/video/bbaf2n.mpg" >/dev/null 2>"$T/err"; rc=$?
-check "not a model: exit 1" '[ $rc -eq 1 ] && grep -q "not an evs model" "$T/err"'
+expect_fail 1 "bit flip" "$EVS" info "$T/flip.evsm"
+expect_msg "bit flip: bad CRC" "bad CRC"
+expect_fail 1 "not a model" "$EVS" info "$D/video/bbaf2n.mpg"
+expect_msg "not a model: says so" "not an evs model"
 
 [ $fail -eq 0 ] && echo "build basic OK"
 exit $fail

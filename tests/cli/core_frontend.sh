@@ -1,17 +1,14 @@
 #!/usr/bin/env bash
 # The evs front end: help, version, exit statuses, and --help/--quiet on
 # every command listed by `evs help`.
-set -u
-fail=0
+. "$(dirname "$0")/lib.bash"
 check() { if ! eval "$2"; then echo "FAIL: $1"; fail=1; fi; }
 
 out=$("$EVS" help); rc=$?
 check "help exits 0" '[ $rc -eq 0 ]'
 check "help lists commands" 'grep -q "^commands:" <<<"$out"'
 check "version" '"$EVS" version | grep -Eq "^evs [0-9]+\.[0-9]+\.[0-9]+$"'
-"$EVS" no-such-command 2>/tmp/evs_fe_err.$$; rc=$?
-check "unknown command exits 2" '[ $rc -eq 2 ]'
-check "unknown command is one line" '[ "$(wc -l </tmp/evs_fe_err.$$)" -eq 1 ] && grep -q "^evs: " /tmp/evs_fe_err.$$'
+expect_fail 2 "unknown command" "$EVS" no-such-command
 "$EVS" >/dev/null 2>&1; rc=$?
 check "no command exits 2" '[ $rc -eq 2 ]'
 
@@ -20,10 +17,7 @@ for c in $(sed -n '/^commands:/,/^$/p' <<<"$out" | awk 'NF>1 {print $1}' | grep 
   check "$c --help exits 0" '[ $rc -eq 0 ]'
   check "$c --help prints usage" 'grep -q "usage: evs $c" <<<"$h"'
   check "$c --help lists --quiet" 'grep -q -- "--quiet" <<<"$h"'
-  "$EVS" "$c" --definitely-not-an-option >/dev/null 2>/tmp/evs_fe_err.$$; rc=$?
-  check "$c bad option exits 2" '[ $rc -eq 2 ]'
-  check "$c bad option error is one line" '[ "$(wc -l </tmp/evs_fe_err.$$)" -eq 1 ]'
+  expect_fail 2 "$c bad option" "$EVS" "$c" --definitely-not-an-option
 done
-rm -f /tmp/evs_fe_err.$$
 [ $fail -eq 0 ] && echo "front end OK"
 exit $fail

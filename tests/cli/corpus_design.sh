@@ -2,11 +2,9 @@
 # evs corpus design / score end to end: a designed set scores F = 1, the run
 # is the same for 1 and 4 threads, report files appear, and bad input gives
 # one line on stderr with exit 1 (2 for command-line usage) and no output.
-set -u
-fail=0
+. "$(dirname "$0")/lib.bash"
 check() { if ! eval "$2"; then echo "FAIL: $1"; fail=1; fi; }
-T=$(mktemp -d /tmp/evs_cli_corpus.XXXXXX)
-trap 'rm -rf "$T"' EXIT
+T=$tmp
 
 words() { grep -v '^#' "$1" | grep -c .; }
 # the word lines and the F line, without the timing note
@@ -54,18 +52,14 @@ check "greedy baseline" '[ $rc -eq 0 ] && grep -q "^# F = 0.733333" "$T/G.txt" &
 # variants of these, and more, are in test_corpus.c; each evs start costs)
 bad() { # name expected-status expected-text args...
   local name=$1 want=$2 text=$3; shift 3
-  rm -f "$T/err"
-  "$EVS" corpus "$@" 2>"$T/err" >/dev/null; local rc=$?
-  check "$name: exit $want (got $rc)" '[ $rc -eq $want ]'
-  check "$name: one line" '[ "$(wc -l <"$T/err")" -eq 1 ] && grep -q "^evs: " "$T/err"'
-  check "$name: says '$text'" 'grep -q -- "$text" "$T/err"'
+  expect_fail "$want" "$name" "$EVS" corpus "$@"
+  expect_msg "$name" "$text"
 }
-bad "words 0" 1 "words" design -o "$T/X.txt" --words 0
-bad "demes 0" 1 "demes" design -o "$T/X.txt" --demes 0
-bad "population < demes" 1 "population" design -o "$T/X.txt" --population 3
+bad "words 0" 1 "words" design -o "$T/out/X.txt" --words 0
+bad "demes 0" 1 "demes" design -o "$T/out/X.txt" --demes 0
+bad "population < demes" 1 "population" design -o "$T/out/X.txt" --population 3
 printf 'lang\tzz\ntemplate\tCVCV\nC\tm\n' >"$T/bad.tsv"
-bad "malformed inventory" 1 "bad.tsv:3:" design -o "$T/X.txt" --inventory "$T/bad.tsv"
-check "nothing written on failure" '[ ! -e "$T/X.txt" ] && [ ! -e "$T/X_prompts.txt" ]'
+bad "malformed inventory" 1 "bad.tsv:3:" design -o "$T/out/X.txt" --inventory "$T/bad.tsv"
 printf '# inventory: es\nmama\nnefa\nkalo\n' >"$T/u.txt"
 bad "unknown syllable" 1 "u.txt:4:" score "$T/u.txt"
 bad "no -o" 2 "-o" design

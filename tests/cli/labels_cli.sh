@@ -2,11 +2,9 @@
 # evs labels convert/show end to end on the committed label files: round
 # trips through every writer, one-line errors with exit 1, usage exit 2,
 # and no output file left behind by a failed conversion.
-set -u
+. "$(dirname "$0")/lib.bash"
 D="$EVS_SRC/tests/data/labels"
-T=$(mktemp -d)
-trap 'rm -rf "$T"' EXIT
-fail=0
+T=$tmp
 check() { # description, command...
     local what=$1; shift
     if ! "$@"; then echo "FAIL: $what"; fail=1; fi
@@ -14,12 +12,8 @@ check() { # description, command...
 # expect_error CODE "message fragment" evs-args...
 expect_error() {
     local code=$1 want=$2; shift 2
-    "$EVS" "$@" > "$T/out" 2> "$T/err"
-    local rc=$?
-    if [ $rc -ne "$code" ] || ! grep -qF -- "$want" "$T/err" || [ "$(wc -l < "$T/err")" -ne 1 ]; then
-        echo "FAIL: evs $* -> exit $rc (want $code), stderr: $(cat "$T/err") (want '$want')"
-        fail=1
-    fi
+    expect_fail "$code" "evs $*" "$EVS" "$@"
+    expect_msg "evs $*" "$want"
 }
 
 # One file per reader through all three writers (the unit tests cover every
@@ -62,15 +56,14 @@ check "short share" grep -qx 'shorter than one 25 fps frame: 0 of 9 (0.0 %)' "$T
 printf '' > "$T/empty.tsv"
 expect_error 1 "evs: labels: $T/empty.tsv:1: empty file" labels show "$T/empty.tsv"
 printf '0\t0.5\ta\n0.4\t1\tb\n' > "$T/ovl.tsv"
-expect_error 1 "$T/ovl.tsv:2: overlap" labels convert "$T/ovl.tsv" -o "$T/ovl.TextGrid"
-check "no partial output" test ! -e "$T/ovl.TextGrid"
-check "no temporary left" test -z "$(ls "$T" | grep part)"
+# expect_fail checks that no partial output or temporary is left in $T/out.
+expect_error 1 "$T/ovl.tsv:2: overlap" labels convert "$T/ovl.tsv" -o "$T/out/ovl.TextGrid"
 printf '0\t0.5\tni\xf1o\n' > "$T/latin1.tsv"
 expect_error 1 "$T/latin1.tsv:1: not UTF-8 text (byte 0xF1)" labels show "$T/latin1.tsv"
 expect_error 1 "bbaf2n.lab:1: time 9500000 s is beyond 10 hours" labels show "$D/bbaf2n.lab" --from tsv
 expect_error 1 "praat_no_phone_tier.TextGrid:11: no phone or word tier" labels show "$D/praat_no_phone_tier.TextGrid"
 printf '{"mouthCues":[\n{"start":0,"value":"X"}]}\n' > "$T/cue.json"
-expect_error 1 "$T/cue.json:2: mouthCues[0]: missing \"end\"" labels convert "$T/cue.json" -o "$T/x.tsv"
+expect_error 1 "$T/cue.json:2: mouthCues[0]: missing \"end\"" labels convert "$T/cue.json" -o "$T/out/x.tsv"
 printf '0\t0.1\tsil\n0.1\t0.2\tQ\n' > "$T/q.tsv"
 expect_error 1 "$T/q.tsv:2: symbol 'Q' is not in phone set 'es'" labels show "$T/q.tsv" --phoneset es
 check "fallback accepted" "$EVS" labels show "$T/q.tsv" --phoneset es --fallback sil > /dev/null
@@ -78,8 +71,8 @@ expect_error 1 "no phone set 'klingon'" labels show "$D/bbaf2n.align" --phoneset
 expect_error 1 "evs: labels: " labels show "$T/does-not-exist.tsv"
 # Usage errors: exit 2.
 expect_error 2 "missing -o OUT" labels convert "$D/bbaf2n.align"
-expect_error 2 "cannot tell the output format" labels convert "$D/bbaf2n.align" -o "$T/x.out"
-expect_error 2 "--to svg" labels convert "$D/bbaf2n.align" -o "$T/x.tsv" --to svg
+expect_error 2 "cannot tell the output format" labels convert "$D/bbaf2n.align" -o "$T/out/x.out"
+expect_error 2 "--to svg" labels convert "$D/bbaf2n.align" -o "$T/out/x.tsv" --to svg
 expect_error 2 "unknown subcommand 'frobnicate'" labels frobnicate
 check "help" "$EVS" labels convert --help > /dev/null
 

@@ -2,11 +2,7 @@
 # `evs say`: labels and WAV for a Spanish and an English sentence; the last
 # label ends with the audio (within 50 ms); a model argument is refused
 # until synthesis is wired; bad voices and empty text fail cleanly.
-set -u
-: "${EVS:?}"
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
-fail=0
+. "$(dirname "$0")/lib.bash"
 
 check() { # VOICE TEXT EXPECTED-PHONESET
   local v=$1 text=$2 set=$3
@@ -27,24 +23,17 @@ grep -qP "\tL$" "$tmp/es.tsv" && grep -qP "\tjj$" "$tmp/es.tsv" || { echo "FAIL:
 grep -qP "\tIH$" "$tmp/en.tsv" || { echo "FAIL: English vowels"; fail=1; }
 
 # Without -o the labels go to stdout.
-"$EVS" say "hola" --voice es > "$tmp/out" 2> /dev/null && grep -qP "^0\.000\t" "$tmp/out" \
+"$EVS" say "hola" --voice es > "$tmp/hola.tsv" 2> /dev/null && grep -qP "^0\.000\t" "$tmp/hola.tsv" \
   || { echo "FAIL: say to stdout"; fail=1; }
 
 # Errors: one line, exit 1 (2 for usage), no output files.
-expect() { # CODE WHAT CMD...
-  local want=$1 what=$2; shift 2
-  "$@" > /dev/null 2> "$tmp/err"; local rc=$?
-  [ $rc -eq "$want" ] && [ "$(wc -l < "$tmp/err")" -eq 1 ] && grep -q '^evs: ' "$tmp/err" \
-    || { echo "FAIL: $what: exit $rc"; cat "$tmp/err"; fail=1; }
-  echo "ok: $what: $(cat "$tmp/err")"
-}
-expect 1 "missing model" "$EVS" say "$tmp/m.evsm" "hola" -o "$tmp/x.mp4"
-grep -q "m.evsm" "$tmp/err" || { echo "FAIL: missing-model message names the file"; fail=1; }
-expect 1 "unknown voice" "$EVS" say "hola" --voice xx-none -o "$tmp/x.tsv" --wav "$tmp/x.wav"
-expect 2 "empty text" "$EVS" say "" -o "$tmp/x.tsv"
-expect 1 "only punctuation" "$EVS" say " ... " --voice es -o "$tmp/x.tsv" --wav "$tmp/x.wav"
-expect 2 "two texts" "$EVS" say "a" "b"
-[ ! -e "$tmp/x.tsv" ] && [ ! -e "$tmp/x.wav" ] && [ ! -e "$tmp/x.mp4" ] || { echo "FAIL: output left"; fail=1; }
+x=$tmp/out/x
+expect_fail 1 "missing model" "$EVS" say "$tmp/m.evsm" "hola" -o "$x.mp4"
+expect_msg "missing-model message names the file" "m.evsm"
+expect_fail 1 "unknown voice" "$EVS" say "hola" --voice xx-none -o "$x.tsv" --wav "$x.wav"
+expect_fail 2 "empty text" "$EVS" say "" -o "$x.tsv"
+expect_fail 1 "only punctuation" "$EVS" say " ... " --voice es -o "$x.tsv" --wav "$x.wav"
+expect_fail 2 "two texts" "$EVS" say "a" "b"
 
 [ $fail -eq 0 ] && echo "say_basic: ok"
 exit $fail

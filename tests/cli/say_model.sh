@@ -2,13 +2,8 @@
 # `evs say MODEL TEXT`: espeak-ng labels and speech drive synthesis; the
 # video has exactly lround(duration x fps) frames, an AAC track of the same
 # length, and bad alpha / empty text fail cleanly with nothing left behind.
-set -u
-: "${EVS:?}" "${EVS_SRC:?}"
-data=$EVS_SRC/tests/data/grid_s1
-if [ ! -f "$data/video/bbaf2n.mpg" ]; then echo "SKIP: $data not bundled"; exit 77; fi
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
-fail=0
+. "$(dirname "$0")/lib.bash"
+need_data
 # shellcheck disable=SC2046
 "$EVS" build -q -o "$tmp/m.evsm" --labels "$data/align" $(ls "$data"/video/*.mpg | head -2) ||
   { echo "FAIL: evs build"; exit 1; }
@@ -28,10 +23,7 @@ if [ -f "$tmp/say.mp4" ]; then
     { echo "FAIL: audio $adur s vs video $frames frames"; fail=1; }
 fi
 
-"$EVS" say "$tmp/m.evsm" "hello" --alpha 1.5 -o "$tmp/bad.mp4" 2> "$tmp/err"; rc=$?
-[ $rc -eq 1 ] && [ "$(wc -l < "$tmp/err")" -eq 1 ] || { echo "FAIL: alpha 1.5 gave rc $rc"; fail=1; }
-"$EVS" say "$tmp/m.evsm" "" -o "$tmp/bad.mp4" 2> "$tmp/err"; rc=$?
-[ $rc -ne 0 ] && [ "$(wc -l < "$tmp/err")" -eq 1 ] || { echo "FAIL: empty text gave rc $rc"; fail=1; }
-ls "$tmp" | grep -q -e 'bad\.mp4' && { echo "FAIL: partial output left"; fail=1; }
+expect_fail 1 "alpha 1.5" "$EVS" say "$tmp/m.evsm" "hello" --alpha 1.5 -o "$tmp/out/bad.mp4"
+expect_fail 2 "empty text" "$EVS" say "$tmp/m.evsm" "" -o "$tmp/out/bad.mp4"
 [ $fail -eq 0 ] && echo "say MODEL OK"
 exit $fail

@@ -3,14 +3,8 @@
 # a held-out sentence from its word alignment and audio gives an MP4 of
 # exactly duration x fps frames with the audio in sync, and PNG frames;
 # bad input prints one `evs:` line, exits 1 (2 for usage) and leaves nothing.
-set -u
-: "${EVS:?}" "${EVS_SRC:?}"
-data=$EVS_SRC/tests/data/grid_s1
-if [ ! -f "$data/video/bbaf2n.mpg" ]; then echo "SKIP: $data not bundled"; exit 77; fi
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
-fail=0
-mkdir "$tmp/out"
+. "$(dirname "$0")/lib.bash"
+need_data
 
 train=$(ls "$data"/video/*.mpg | head -3)
 held=$(ls "$data"/video/*.mpg | sed -n 4p)
@@ -62,22 +56,6 @@ for opt in --no-selection "--fps 30 --linear --no-blend --knn 8 --beta 1.5"; do
 done
 
 # ---- bad input
-expect_error() {
-  local want=$1 what=$2; shift 2
-  "$@" > "$tmp/stdout" 2> "$tmp/stderr"
-  local rc=$?
-  if [ $rc -ne "$want" ]; then echo "FAIL: $what: exit $rc (want $want)"; fail=1; fi
-  if [ "$(grep -vc '^evs: warning' "$tmp/stderr")" -ne 1 ] || ! grep -q '^evs: ' "$tmp/stderr"; then
-    echo "FAIL: $what: stderr is not one 'evs:' line:"; cat "$tmp/stderr"; fail=1
-  fi
-  if grep -qiE 'sanitizer|runtime error' "$tmp/stderr"; then
-    echo "FAIL: $what: sanitizer report"; fail=1
-  fi
-  if [ -n "$(ls -A "$tmp/out")" ]; then
-    echo "FAIL: $what: left output: $(ls -A "$tmp/out")"; fail=1; rm -rf "${tmp:?}/out/"*
-  fi
-  echo "ok: $what: $(grep -v '^evs: warning' "$tmp/stderr")"
-}
 printf '0\t0.3\tsil\n0.3\t0.5\tB\n0.5\t0.8\tAA\n0.8\t1.2\tsil\n' > "$tmp/ok.tsv"
 printf '0\t0.3\tsil\n0.3\t0.5\tB\n0.5\t0.8\tQQQ\n0.8\t1.2\tsil\n' > "$tmp/unknown.tsv"
 printf '0\t0.3\tsil\n0.5\t0.8\tB\n0.3\t0.5\tAA\n' > "$tmp/unsorted.tsv"
@@ -87,24 +65,24 @@ printf '0\t0.3\tsil\n0.3\t0.2\tB\n' > "$tmp/negative.tsv"
 : > "$tmp/empty.tsv"
 printf '0\t0.3\tsil\n0.3\t7200\tAA\n' > "$tmp/long.tsv"
 m=$tmp/m.evsm o=$tmp/out/o.mp4
-expect_error 1 "alpha above 1" "$EVS" synth "$m" "$tmp/ok.tsv" --alpha 1.5 -o "$o"
-expect_error 1 "alpha below 0" "$EVS" synth "$m" "$tmp/ok.tsv" --alpha -0.2 -o "$o"
-expect_error 1 "unknown phone" "$EVS" synth "$m" "$tmp/unknown.tsv" -o "$o"
-grep -q 'unknown.tsv:3' "$tmp/stderr" || { echo "FAIL: unknown phone: no file:line"; fail=1; }
-expect_error 1 "unsorted labels" "$EVS" synth "$m" "$tmp/unsorted.tsv" -o "$o"
-expect_error 1 "overlapping labels" "$EVS" synth "$m" "$tmp/overlap.tsv" -o "$o"
-expect_error 1 "zero duration" "$EVS" synth "$m" "$tmp/zero.tsv" -o "$o"
-expect_error 1 "negative duration" "$EVS" synth "$m" "$tmp/negative.tsv" -o "$o"
-expect_error 1 "empty labels" "$EVS" synth "$m" "$tmp/empty.tsv" -o "$o"
-expect_error 1 "absurdly long labels" "$EVS" synth "$m" "$tmp/long.tsv" -o "$o"
-expect_error 1 "word labels without speech" "$EVS" synth "$m" "$data/align/$hid.align" -o "$o"
-expect_error 1 "missing model" "$EVS" synth "$tmp/nosuch.evsm" "$tmp/ok.tsv" -o "$o"
+expect_fail 1 "alpha above 1" "$EVS" synth "$m" "$tmp/ok.tsv" --alpha 1.5 -o "$o"
+expect_fail 1 "alpha below 0" "$EVS" synth "$m" "$tmp/ok.tsv" --alpha -0.2 -o "$o"
+expect_fail 1 "unknown phone" "$EVS" synth "$m" "$tmp/unknown.tsv" -o "$o"
+expect_msg "unknown phone: file:line" "unknown.tsv:3"
+expect_fail 1 "unsorted labels" "$EVS" synth "$m" "$tmp/unsorted.tsv" -o "$o"
+expect_fail 1 "overlapping labels" "$EVS" synth "$m" "$tmp/overlap.tsv" -o "$o"
+expect_fail 1 "zero duration" "$EVS" synth "$m" "$tmp/zero.tsv" -o "$o"
+expect_fail 1 "negative duration" "$EVS" synth "$m" "$tmp/negative.tsv" -o "$o"
+expect_fail 1 "empty labels" "$EVS" synth "$m" "$tmp/empty.tsv" -o "$o"
+expect_fail 1 "absurdly long labels" "$EVS" synth "$m" "$tmp/long.tsv" -o "$o"
+expect_fail 1 "word labels without speech" "$EVS" synth "$m" "$data/align/$hid.align" -o "$o"
+expect_fail 1 "missing model" "$EVS" synth "$tmp/nosuch.evsm" "$tmp/ok.tsv" -o "$o"
 head -c 5000 "$m" > "$tmp/trunc.evsm"
-expect_error 1 "truncated model" "$EVS" synth "$tmp/trunc.evsm" "$tmp/ok.tsv" -o "$o"
+expect_fail 1 "truncated model" "$EVS" synth "$tmp/trunc.evsm" "$tmp/ok.tsv" -o "$o"
 { head -c 8 "$m"; printf '\x63\x00\x00\x00'; tail -c +13 "$m"; } > "$tmp/newer.evsm"
-expect_error 1 "model from a newer version" "$EVS" synth "$tmp/newer.evsm" "$tmp/ok.tsv" -o "$o"
-grep -q 'newer' "$tmp/stderr" || { echo "FAIL: newer model: message does not say so"; fail=1; }
-expect_error 1 "unwritable output" "$EVS" synth "$m" "$tmp/ok.tsv" -o /nonexistent/dir/o.mp4
-expect_error 2 "no output given" "$EVS" synth "$m" "$tmp/ok.tsv"
-expect_error 2 "missing labels argument" "$EVS" synth "$m" -o "$o"
+expect_fail 1 "model from a newer version" "$EVS" synth "$tmp/newer.evsm" "$tmp/ok.tsv" -o "$o"
+expect_msg "newer model: says so" "newer"
+expect_fail 1 "unwritable output" "$EVS" synth "$m" "$tmp/ok.tsv" -o /nonexistent/dir/o.mp4
+expect_fail 2 "no output given" "$EVS" synth "$m" "$tmp/ok.tsv"
+expect_fail 2 "missing labels argument" "$EVS" synth "$m" -o "$o"
 exit $fail
