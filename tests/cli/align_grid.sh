@@ -2,13 +2,8 @@
 # `evs align` end to end on bundled GRID s1 clips: one clip (report says
 # sphinx and boundaries preserved; every GRID boundary is a phone boundary
 # in the output), a transcript instead of word timings, and the batch form.
-set -u
-: "${EVS:?}" "${EVS_SRC:?}"
-data=$EVS_SRC/tests/data/grid_s1
-if [ ! -f "$data/video/bbaf2n.mpg" ]; then echo "SKIP: $data not bundled"; exit 77; fi
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
-fail=0
+. "$(dirname "$0")/lib.bash"
+need_data
 
 "$EVS" align "$data/video/bbaf2n.mpg" --words "$data/align/bbaf2n.align" -o "$tmp/p.tsv" \
   > "$tmp/report" 2> "$tmp/err" || { echo "FAIL: align exit $?"; cat "$tmp/err"; exit 1; }
@@ -45,15 +40,15 @@ else
 fi
 
 # Batch: labels matched by base name.
-"$EVS" align --batch --words-dir "$data/align" -o "$tmp/out" "$data/video/bbaf2n.mpg" \
+"$EVS" align --batch --words-dir "$data/align" -o "$tmp/batch" "$data/video/bbaf2n.mpg" \
   "$data/video/lbwlzp.mpg" "$data/video/swwc4n.mpg" > "$tmp/report" 2> "$tmp/err" \
   || { echo "FAIL: batch exit"; cat "$tmp/err"; fail=1; }
 cat "$tmp/report"
 grep -q "aligned 3 of 3 files, method sphinx" "$tmp/report" || { echo "FAIL: batch report"; fail=1; }
 for id in bbaf2n lbwlzp swwc4n; do
-  [ -s "$tmp/out/$id.tsv" ] || { echo "FAIL: batch output $id.tsv missing"; fail=1; }
+  [ -s "$tmp/batch/$id.tsv" ] || { echo "FAIL: batch output $id.tsv missing"; fail=1; }
 done
-cmp -s "$tmp/out/bbaf2n.tsv" "$tmp/p.tsv" || { echo "FAIL: batch and single differ"; fail=1; }
+cmp -s "$tmp/batch/bbaf2n.tsv" "$tmp/p.tsv" || { echo "FAIL: batch and single differ"; fail=1; }
 
 [ $fail -eq 0 ] && echo "align_grid: ok"
 exit $fail

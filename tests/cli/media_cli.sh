@@ -1,13 +1,10 @@
 #!/usr/bin/env bash
 # evs probe / audio / frames on the bundled GRID clips: the numbers the
 # issue asks for, resampling, PNG frames, and the sequence reader.
-set -u
-: "${EVS:?}" "${EVS_SRC:?}"
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
-fail=0
+. "$(dirname "$0")/lib.bash"
+need_data
 check() { if ! eval "$1"; then echo "FAIL: $1"; fail=1; fi; }
-clip=$EVS_SRC/tests/data/grid_s1/video/bbaf2n.mpg
+clip=$data/video/bbaf2n.mpg
 
 out=$("$EVS" probe "$clip") || { echo "FAIL: probe exit $?"; exit 1; }
 echo "$out"

@@ -5,14 +5,10 @@
 # `evs label-corpus`, built into a model and used for synthesis. Checks:
 # outputs exist, frame counts match durations, the timeline matches the
 # video, every word is labelled, and a take with a dropped word is reported.
-set -u
-: "${EVS:?}" "${EVS_SRC:?}"
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
-fail=0
+. "$(dirname "$0")/lib.bash"
+need_data
 die() { echo "FAIL: $*"; [ -f "$tmp/err" ] && cat "$tmp/err"; exit 1; }
-clip="$EVS_SRC/tests/data/grid_s1/video/bbaf2n.mpg"
-[ -f "$clip" ] || { echo "bundled GRID clip missing: $clip"; exit 77; }
+clip=$data/video/bbaf2n.mpg
 
 SLOT=1.0 PAUSE=0.6 LEAD=2.0 NWORDS=10
 "$EVS" corpus design -q -o "$tmp/all.txt" --seed 1 --generations 40 --time-limit 0 --no-prompts \
