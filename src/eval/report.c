@@ -273,27 +273,25 @@ static int write_json(const EvsEvalResult *r, const Emph *e, const char *path)
         json_object_set_new(o, "frame_change", vr);
         /* paired test against the first full-method system */
         if (s > 0) {
-            int n = paired(r, 0, ks, 0, va);
-            paired(r, s, ks, 0, vb);
-            double z = NAN, p = NAN;
-            int nz = 0;
-            if (evs_eval_wilcoxon(va, vb, n, &z, &p, &nz) < 0)
-                evs_error_clear(), z = p = NAN;
+            static const struct {
+                const char *key;
+                int lip; /* as clip_value */
+            } tests[] = {{"mouth_ssim", 0}, {"lipsync_ratio", 1}, {"lipsync_centred", 3}};
             json_t *w = json_object();
-            json_object_set_new(w, "mouth_ssim_z", jnum(z));
-            json_object_set_new(w, "mouth_ssim_p", jnum(p));
-            n = paired(r, 0, 0, 1, va);
-            paired(r, s, 0, 1, vb);
-            if (evs_eval_wilcoxon(va, vb, n, &z, &p, &nz) < 0)
-                evs_error_clear(), z = p = NAN;
-            json_object_set_new(w, "lipsync_ratio_z", jnum(z));
-            json_object_set_new(w, "lipsync_ratio_p", jnum(p));
-            n = paired(r, 0, 0, 3, va);
-            paired(r, s, 0, 3, vb);
-            if (evs_eval_wilcoxon(va, vb, n, &z, &p, &nz) < 0)
-                evs_error_clear(), z = p = NAN;
-            json_object_set_new(w, "lipsync_centred_z", jnum(z));
-            json_object_set_new(w, "lipsync_centred_p", jnum(p));
+            int n = 0;
+            for (int t = 0; t < 3; t++) {
+                double z = NAN, p = NAN;
+                int nz = 0;
+                char key[64];
+                n = paired(r, 0, ks, tests[t].lip, va);
+                paired(r, s, ks, tests[t].lip, vb);
+                if (evs_eval_wilcoxon(va, vb, n, &z, &p, &nz) < 0)
+                    evs_error_clear(), z = p = NAN;
+                snprintf(key, sizeof(key), "%s_z", tests[t].key);
+                json_object_set_new(w, key, jnum(z));
+                snprintf(key, sizeof(key), "%s_p", tests[t].key);
+                json_object_set_new(w, key, jnum(p));
+            }
             json_object_set_new(w, "pairs", json_integer(n));
             json_object_set_new(o, "wilcoxon_vs_first", w);
         }
