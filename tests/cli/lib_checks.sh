@@ -44,5 +44,5 @@ verdict 1 "text taken literally" expect_msg x "no such device.or"
 expect_fail 1 x bash -c 'echo "evs: t: --rank 0" >&2; exit 1' > /dev/null
 verdict 0 "text starting with a dash" expect_msg x "--rank"
 
-[ $bad -eq 0 ] && echo "cli lib OK"
+[ $bad -eq 0 ] && echo "lib.bash checks OK"
 exit $bad
