@@ -156,6 +156,10 @@ int main(void)
         json_t *em = json_object_get(root, "emphasis");
         EVS_CHECK(is_num(em, "spearman_path_per_s") && is_num(em, "lnfit_path_slope") &&
                   is_num(em, "lnfit_path_r2") && is_num(em, "spearman_diff_energy"));
+        /* a number when the real motion falls inside the alphas measured */
+        json_t *ar = json_object_get(em, "alpha_matching_real_path");
+        EVS_CHECK(ar && (json_is_null(ar) ||
+                         (json_number_value(ar) >= 0 && json_number_value(ar) <= 1)));
         /* more emphasis, more mouth motion (paper II-D) */
         EVS_CHECK(json_number_value(json_object_get(em, "spearman_path_per_s")) > 0);
         json_t *real = json_object_get(root, "real");

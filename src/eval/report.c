@@ -125,13 +125,14 @@ typedef struct Emph {
     double rho_path, rho_diff;   /* Spearman, pooled over clips */
     double slope, intercept, r2; /* mean path/s against ln(alpha + 0.02) */
     double slope_d, intercept_d, r2_d;
+    double alpha_real; /* alpha whose fitted path/s equals the real clips' */
 } Emph;
 
 static void emphasis(const EvsEvalResult *r, Emph *e)
 {
     int na = r->opts->nalphas, n = 0;
     e->rho_path = e->rho_diff = e->slope = e->intercept = e->r2 = NAN;
-    e->slope_d = e->intercept_d = e->r2_d = NAN;
+    e->slope_d = e->intercept_d = e->r2_d = e->alpha_real = NAN;
     double *a = malloc(sizeof(double) * (size_t)(na * r->nclips + 1));
     double *p = malloc(sizeof(double) * (size_t)(na * r->nclips + 1));
     double *d = malloc(sizeof(double) * (size_t)(na * r->nclips + 1));
@@ -157,6 +158,20 @@ static void emphasis(const EvsEvalResult *r, Emph *e)
         evs_error_clear();
     if (evs_eval_linfit(x, yd, na, &e->slope_d, &e->intercept_d, &e->r2_d) < 0)
         evs_error_clear();
+    /* the emphasis at which synthesis moves as much as the real speaker,
+     * from the fit; reported only inside the range of alphas measured */
+    double rp = 0;
+    int nr = 0;
+    for (int i = 0; i < r->nclips; i++)
+        if (r->clips[i].registered)
+            rp += r->clips[i].real_path_per_s, nr++;
+    if (nr && e->slope > 0) {
+        double lo = INFINITY, hi = -INFINITY, ar = exp((rp / nr - e->intercept) / e->slope) - 0.02;
+        for (int s = 0; s < na; s++)
+            lo = fmin(lo, r->sys_alpha[s]), hi = fmax(hi, r->sys_alpha[s]);
+        if (ar >= lo && ar <= hi)
+            e->alpha_real = ar;
+    }
 end:
     free(a), free(p), free(d);
 }
@@ -324,6 +339,7 @@ static int write_json(const EvsEvalResult *r, const Emph *e, const char *path)
     json_object_set_new(em, "lnfit_diff_slope", jnum(e->slope_d));
     json_object_set_new(em, "lnfit_diff_intercept", jnum(e->intercept_d));
     json_object_set_new(em, "lnfit_diff_r2", jnum(e->r2_d));
+    json_object_set_new(em, "alpha_matching_real_path", jnum(e->alpha_real));
     json_object_set_new(root, "emphasis", em);
     if ((rc = evs_atomic_new(&at, path, "eval")) < 0)
         goto end;
@@ -405,6 +421,10 @@ static int write_md(const EvsEvalResult *r, const Emph *e, const char *path)
             "R^2 %.3f.\n\n",
             e->rho_path, e->rho_diff, e->intercept, e->slope, e->r2, e->intercept_d, e->slope_d,
             e->r2_d);
+    if (isfinite(e->alpha_real))
+        fprintf(f,
+                "By that fit the real clips' mouth motion (path/s) corresponds to alpha %.2f.\n\n",
+                e->alpha_real);
     fprintf(f, "Largest frame-to-frame changes of the first system (%s):", r->sys_name[0]);
     for (int j = 0; j < 5; j++)
         if (r->jumps[0][j].change > 0)
@@ -421,7 +441,8 @@ static int write_md(const EvsEvalResult *r, const Emph *e, const char *path)
         f,
         "%s\n\nPlots: alpha.png (panels mouth SSIM, lip-sync ratio (centred coef), mouth path/s vs "
         "alpha; full method red dots, baselines as horizontal lines: VWS blue, linear "
-        "green, PWB purple, mean-viseme orange, real black), traj.png (mouth "
+        "green, PWB purple, mean-viseme orange, raw appearance brown, no context cyan, real "
+        "black), traj.png (mouth "
         "coefficient %d, the one varying most within clips, over time, first scored clip: real "
         "black, full red, VWS blue, "
         "linear green, mean-viseme orange), strip.png (rows real, full, VWS, linear).\n",
@@ -440,7 +461,7 @@ end:
 
 static const uint8_t RED[3] = {220, 30, 30}, BLUE[3] = {30, 60, 220}, GREEN[3] = {20, 150, 40},
                      PURPLE[3] = {140, 40, 170}, ORANGE[3] = {240, 140, 0}, BLACK[3] = {0, 0, 0},
-                     GREY[3] = {200, 200, 200};
+                     GREY[3] = {200, 200, 200}, BROWN[3] = {140, 90, 40}, CYAN[3] = {0, 170, 190};
 
 /* Curves use a 3-pixel round pen; baselines are dashed so they read apart
  * from the full method's curve at a glance. */
@@ -449,7 +470,8 @@ enum { PEN = 1, DASH = 6, DOT = 4 };
 static const uint8_t *sys_colour(const EvsEvalResult *r, int s)
 {
     int b = s - r->opts->nalphas;
-    return b < 0 ? RED : b == 0 ? BLUE : b == 1 ? GREEN : b == 2 ? PURPLE : ORANGE;
+    static const uint8_t *const base[] = {BLUE, GREEN, PURPLE, ORANGE, BROWN, CYAN};
+    return b < 0 ? RED : base[b < 6 ? b : 5];
 }
 
 static void line(EvsImage *im, double x0, double y0, double x1, double y1, const uint8_t c[3],
