@@ -28,7 +28,10 @@ endif()
 find_package(PkgConfig REQUIRED)
 find_package(Threads REQUIRED)
 pkg_check_modules(FFMPEG REQUIRED IMPORTED_TARGET
-  libavformat libavcodec libavutil libswscale libswresample libavdevice)
+  libavformat libavcodec libavutil libswscale libswresample)
+# libavdevice is opened at run time by `evs record` only (src/media/capture.c):
+# linked, it and libavfilter cost every start ~0.08 s in the dynamic loader.
+pkg_check_modules(AVDEVICE REQUIRED libavdevice)
 pkg_check_modules(OPENBLAS REQUIRED IMPORTED_TARGET openblas lapacke)
 pkg_check_modules(JANSSON REQUIRED IMPORTED_TARGET jansson)
 pkg_check_modules(EXPAT REQUIRED IMPORTED_TARGET expat)

@@ -4,6 +4,8 @@ function(evs_family name)
   cmake_parse_arguments(F "" "" "DEPS" ${ARGN})
   file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${name}/*.c
                                    ${CMAKE_CURRENT_SOURCE_DIR}/${name}/*.cpp)
+  # C++ adapters are plug-in modules (evs_module below), not library code.
+  list(FILTER srcs EXCLUDE REGEX "_adapter\\.cpp$")
   if(NOT srcs)
     # A family not yet written still links, so the tree always configures.
     set(srcs ${CMAKE_CURRENT_BINARY_DIR}/empty_${name}.c)
@@ -14,11 +16,44 @@ function(evs_family name)
   target_link_libraries(evs_${name} PUBLIC ${F_DEPS})
 endfunction()
 
-evs_family(core   DEPS Threads::Threads m)
+# The C++ adapters (OpenImageIO, OpenCV) are shared modules that the C side
+# dlopen()s on first use (src/core/module.c): linked in, their ~180
+# dependencies cost every evs start 0.5 s in the dynamic loader
+# (docs/BENCHMARKS.md, synth). They go next to the evs binary; the build
+# tree and the install prefix are compiled in for the tests and installs.
+set(EVS_MODULE_BUILD_DIR ${CMAKE_BINARY_DIR}/tools)
+include(GNUInstallDirs)
+set(EVS_MODULE_INSTALL_DIR ${CMAKE_INSTALL_FULL_LIBDIR}/evs)
+
+evs_family(core   DEPS Threads::Threads m ${CMAKE_DL_LIBS})
+set_property(SOURCE core/module.c APPEND PROPERTY COMPILE_DEFINITIONS
+  EVS_MODULE_BUILD_DIR="${EVS_MODULE_BUILD_DIR}" EVS_MODULE_INSTALL_DIR="${EVS_MODULE_INSTALL_DIR}")
+# Programs export the few evs functions the modules call back into, and
+# only those (exporting everything would let a module's own symbols be
+# interposed by the host's same-named wrappers).
+set(EVS_MODULE_EXPORTS ${CMAKE_CURRENT_BINARY_DIR}/module_exports.list)
+file(WRITE ${EVS_MODULE_EXPORTS}
+  "{ evs_fail; evs_pixfmt_bytes; evs_image_alloc; evs_image_free; };\n")
+target_link_options(evs_core INTERFACE "LINKER:--dynamic-list=${EVS_MODULE_EXPORTS}")
+
+function(evs_module name src)
+  add_library(${name} MODULE ${src})
+  set_target_properties(${name} PROPERTIES PREFIX "" LIBRARY_OUTPUT_DIRECTORY ${EVS_MODULE_BUILD_DIR})
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/core
+                                             ${CMAKE_CURRENT_SOURCE_DIR}/${ARGV2})
+  install(TARGETS ${name} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/evs)
+endfunction()
 evs_family(linalg DEPS evs_core PkgConfig::OPENBLAS)
-evs_family(media  DEPS evs_core PkgConfig::FFMPEG PkgConfig::OIIO)
-evs_family(vision DEPS evs_core evs_linalg ${OPENCV_LIBS})
-target_include_directories(evs_vision PRIVATE ${OPENCV_INCLUDE_DIR})
+evs_family(media  DEPS evs_core PkgConfig::FFMPEG)
+evs_module(evs_oiio media/oiio_adapter.cpp media)
+target_link_libraries(evs_oiio PRIVATE PkgConfig::OIIO)
+add_dependencies(evs_media evs_oiio)
+target_include_directories(evs_media PRIVATE ${AVDEVICE_INCLUDE_DIRS})
+evs_family(vision DEPS evs_core evs_linalg)
+evs_module(evs_opencv vision/opencv_adapter.cpp vision)
+target_include_directories(evs_opencv PRIVATE ${OPENCV_INCLUDE_DIR})
+target_link_libraries(evs_opencv PRIVATE ${OPENCV_LIBS})
+add_dependencies(evs_vision evs_opencv)
 evs_family(phon   DEPS evs_core evs_media PkgConfig::JANSSON PkgConfig::EXPAT
                        PkgConfig::ESPEAK evs_sphinx)
 evs_family(track  DEPS evs_core evs_linalg evs_vision evs_media)

@@ -194,6 +194,28 @@ int evs_atomic_commit(EvsAtomic **self);
 /** Delete the temporary and free the handle; safe on NULL. */
 void evs_atomic_abort(EvsAtomic **self);
 
+/* ------------------------------------------------------- plug-in modules */
+
+/* A shared object opened on first use (the C++ adapters), so that commands
+ * which never need it do not pay for loading its dependencies. Internal to
+ * the families; one static EvsModule per adapter. */
+typedef struct EvsModule {
+    const char *file;              /* "evs_opencv.so" */
+    const char *what;              /* "OpenCV adapter", for messages */
+    const char *domain;            /* error domain */
+    const char *const *syms;       /* nsyms symbol names */
+    void **fns;                    /* nsyms addresses, filled by the load */
+    int nsyms;
+    int state;                     /* 0 untried, 1 loaded, -1 failed */
+    char why[768];                 /* the failure, repeated to later callers */
+} EvsModule;
+
+/** Open @p mod on first use, searching $EVS_MODULE_DIR, the executable's
+ *  directory, its ../lib/evs, the build tree and the install prefix.
+ *  Thread-safe. @return 0, or EVS_ERR_UNSUPPORTED with a one-line message
+ *  (the same one on every call after a failure). */
+int evs__module_load(EvsModule *mod);
+
 /* ------------------------------------------------------------ data files */
 
 /** Resolve a file shipped in models/ (EVS_MODELS_DIR overrides the

@@ -4,7 +4,8 @@
 #include "media_priv.h"
 
 #include <libavcodec/avcodec.h>
-#include <libavdevice/avdevice.h>
+#include <dlfcn.h>
+#include <libavdevice/version_major.h>
 #include <libavformat/avformat.h>
 #include <libavutil/channel_layout.h>
 #include <libavutil/opt.h>
@@ -39,10 +40,21 @@ struct EvsCapture {
     int have_t0;
 };
 
+/* libavdevice is opened here rather than linked: it drags in libavfilter
+ * and the X11/SDL/PulseAudio trees, which every evs start paid for in the
+ * dynamic loader although only `evs record` uses devices. */
 static pthread_once_t dev_once = PTHREAD_ONCE_INIT;
+static char dev_error[512];
+#define AVDEVICE_SONAME_(m) "libavdevice.so." #m
+#define AVDEVICE_SONAME(m) AVDEVICE_SONAME_(m)
 static void dev_init(void)
 {
-    avdevice_register_all();
+    void *h = dlopen(AVDEVICE_SONAME(LIBAVDEVICE_VERSION_MAJOR), RTLD_NOW | RTLD_GLOBAL);
+    void (*reg)(void) = h ? (void (*)(void))dlsym(h, "avdevice_register_all") : NULL;
+    if (reg)
+        reg();
+    else
+        snprintf(dev_error, sizeof(dev_error), "cannot load libavdevice: %s", dlerror());
 }
 
 /* Plain words for the failures users meet at a camera. */
@@ -109,6 +121,8 @@ int evs_capture_open(EvsCapture **out, const EvsCaptureOpts *opts)
         return evs_fail(EVS_ERR_USAGE, "capture", "no input given");
     evs__media_init();
     pthread_once(&dev_once, dev_init);
+    if (dev_error[0])
+        return evs_fail(EVS_ERR_UNSUPPORTED, "capture", "%s", dev_error);
     EvsCapture *c = calloc(1, sizeof(*c));
     if (!c)
         return evs_fail(EVS_ERR_NOMEM, "capture", "out of memory");
