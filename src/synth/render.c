@@ -21,10 +21,14 @@ struct EvsRenderer {
     RegionMask *rm;
     float *tex;     /* scratch: largest region texture */
     EvsImage *bg;   /* RGBF: background * (1 - Pi) */
-    EvsImage *blur; /* RGBF scratch */
+    EvsImage *blur; /* RGBF scratch: the horizontal pass of the PSF blur */
     int nring;
     int *ring_pix;         /* pixels near the face-mask boundary */
     float *ring_w;         /* how much of the blurred value they take */
+    float *ring_val;       /* scratch: the blurred value of each ring pixel */
+    int nhpix, psf_r;
+    int *hpix;             /* pixels whose horizontal pass the ring reads */
+    float *psf_k;          /* 2 psf_r + 1 taps */
     EvsImage *alpha;       /* GRAYF: soft face mask for the full-frame paste */
     EvsImage *mouth_alpha; /* GRAYF: soft mouth mask for --onto */
     EvsImage *frame_bg;    /* RGB24 source frame */
@@ -36,6 +40,107 @@ struct EvsRenderer {
     int *paste_src; /* 4 canonical pixel indices per pixel */
     float *paste_w; /* 4 weights per pixel (sum = alpha) */
 };
+
+/* The Gaussian of evs_image_blur (OpenCV GaussianBlur on float images:
+ * 2 round(4 sigma) + 1 taps, normalised in double, replicated border,
+ * rows then columns), evaluated only at the pixels that use it: the
+ * point-spread blur touches a thin ring around the face mask, about a
+ * tenth of the canonical frame, so blurring the whole frame was wasted.
+ * It matches evs_image_blur to float rounding, and keeps synthesis free
+ * of OpenCV. */
+static float *gauss_kernel(double sigma, int *radius)
+{
+    int n = (int)lrint(sigma * 8 + 1) | 1;
+    float *k = malloc(sizeof(float) * (size_t)n);
+    if (!k)
+        return NULL;
+    double sum = 0, s2 = -0.5 / (sigma * sigma);
+    for (int i = 0; i < n; i++) {
+        double x = i - (n - 1) * 0.5;
+        k[i] = (float)exp(s2 * x * x);
+        sum += k[i];
+    }
+    for (int i = 0; i < n; i++)
+        k[i] = (float)(k[i] * (1 / sum));
+    *radius = n / 2;
+    return k;
+}
+
+static inline int clampi(int v, int lo, int hi)
+{
+    return v < lo ? lo : v > hi ? hi : v;
+}
+
+/* Horizontal pass at pixels @p pix (NULL: all npix) of @p src (nch <= 3
+ * channels) into the same pixels of @p dst. */
+static void gauss_rows(const EvsImage *src, EvsImage *dst, const float *k, int r, const int *pix,
+                       int npix)
+{
+    int W = src->width, nch = src->channels;
+    for (int q = 0; q < npix; q++) {
+        int p = pix ? pix[q] : q, x = p % W, y = p / W;
+        const float *row = (const float *)EVS_IMG_ROW(src, y);
+        float s[3] = {0, 0, 0};
+        if (x >= r && x + r < W) {
+            const float *p = row + (size_t)(x - r) * nch;
+            for (int i = 0; i <= 2 * r; i++)
+                for (int c = 0; c < nch; c++)
+                    s[c] += k[i] * p[i * nch + c];
+        } else {
+            for (int i = 0; i <= 2 * r; i++) {
+                const float *p = row + (size_t)clampi(x + i - r, 0, W - 1) * nch;
+                for (int c = 0; c < nch; c++)
+                    s[c] += k[i] * p[c];
+            }
+        }
+        float *d = &EVS_IMG_F(dst, x, y, 0);
+        for (int c = 0; c < nch; c++)
+            d[c] = s[c];
+    }
+}
+
+/* Vertical pass over @p tmp (the rows pass) at pixels @p pix (NULL: all
+ * npix), into @p out (nch floats per listed pixel). */
+static void gauss_cols(const EvsImage *tmp, const float *k, int r, const int *pix, int npix,
+                       float *out)
+{
+    int W = tmp->width, H = tmp->height, nch = tmp->channels;
+    for (int q = 0; q < npix; q++) {
+        int p = pix ? pix[q] : q, x = p % W, y = p / W;
+        float s[3] = {0, 0, 0};
+        for (int i = 0; i <= 2 * r; i++) {
+            const float *p = &EVS_IMG_F(tmp, x, clampi(y + i - r, 0, H - 1), 0);
+            for (int c = 0; c < nch; c++)
+                s[c] += k[i] * p[c];
+        }
+        for (int c = 0; c < nch; c++)
+            out[(size_t)q * nch + c] = s[c];
+    }
+}
+
+/* Whole-image Gaussian (mask preparation, once per renderer). */
+static int gauss_blur(const EvsImage *src, double sigma, EvsImage *dst)
+{
+    int rc = 0, r, W = src->width, H = src->height, n = W * H, nch = src->channels;
+    EvsImage *tmp = NULL;
+    float *k = gauss_kernel(sigma, &r), *out = malloc(sizeof(float) * (size_t)n * nch);
+    if (!k || !out) {
+        rc = evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
+        goto end;
+    }
+    if ((rc = evs_image_alloc(&tmp, W, H, src->fmt)) < 0)
+        goto end;
+    gauss_rows(src, tmp, k, r, NULL, n);
+    gauss_cols(tmp, k, r, NULL, n, out);
+    for (int i = 0; i < n; i++)
+        for (int c = 0; c < nch; c++)
+            EVS_IMG_F(dst, i % W, i / W, c) = out[(size_t)i * nch + c];
+end:
+    evs_image_free(&tmp);
+    free(k);
+    free(out);
+    return rc;
+}
 
 /* Bilinear taps of canonical point (u, v), clamped like evs_warp_composite. */
 static void taps(int W, int H, double u, double v, int idx[4], float w[4])
@@ -103,6 +208,9 @@ void evs_renderer_free(EvsRenderer **self)
     free(r->tex);
     free(r->ring_pix);
     free(r->ring_w);
+    free(r->ring_val);
+    free(r->hpix);
+    free(r->psf_k);
     evs_image_free(&r->bg);
     evs_image_free(&r->blur);
     evs_image_free(&r->alpha);
@@ -183,7 +291,7 @@ int evs_renderer_new(EvsRenderer **out, const EvsModel *m, const EvsRenderOpts *
         }
     /* ring: pixels whose neighbourhood straddles the face boundary; their
      * share of the blurred image peaks (1) right on the edge */
-    if ((rc = evs_image_blur(pi, 1.5, piblur)) < 0)
+    if ((rc = gauss_blur(pi, 1.5, piblur)) < 0)
         goto end;
     r->ring_pix = malloc(sizeof(int) * (size_t)W * H);
     r->ring_w = malloc(sizeof(float) * (size_t)W * H);
@@ -201,8 +309,31 @@ int evs_renderer_new(EvsRenderer **out, const EvsModel *m, const EvsRenderOpts *
             float a = 2 * b;
             EVS_IMG_F(r->alpha, x, y, 0) = a > 1 ? 1 : a;
         }
+    /* the rows pass is needed psf_r rows above and below each ring pixel */
+    if (!(r->psf_k = gauss_kernel(r->o.psf_sigma, &r->psf_r)) ||
+        !(r->ring_val = malloc(sizeof(float) * 3 * (size_t)(r->nring + 1))) ||
+        !(r->hpix = malloc(sizeof(int) * (size_t)W * H))) {
+        rc = evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
+        goto end;
+    }
+    {
+        unsigned char *need = calloc((size_t)W * H, 1);
+        if (!need) {
+            rc = evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
+            goto end;
+        }
+        for (int k = 0; k < r->nring; k++) {
+            int x = r->ring_pix[k] % W, y = r->ring_pix[k] / W;
+            for (int d = -r->psf_r; d <= r->psf_r; d++)
+                need[(size_t)clampi(y + d, 0, H - 1) * W + x] = 1;
+        }
+        for (int i = 0; i < W * H; i++)
+            if (need[i])
+                r->hpix[r->nhpix++] = i;
+        free(need);
+    }
     /* --onto pastes only the mouth: soften its outer (chin) edge too */
-    if ((rc = evs_image_blur(mw, 2.0, r->mouth_alpha)) < 0)
+    if ((rc = gauss_blur(mw, 2.0, r->mouth_alpha)) < 0)
         goto end;
     for (int y = 0; y < H; y++)
         for (int x = 0; x < W; x++) {
@@ -257,13 +388,13 @@ int evs_renderer_face(EvsRenderer *self, const float *const *coeffs, EvsImage *c
         for (int x = 0; x < 3 * W; x++)
             row[x] = row[x] < 0 ? 0 : row[x] > 1 ? 1 : row[x];
     }
-    if ((rc = evs_image_blur(canon, self->o.psf_sigma, self->blur)) < 0)
-        return rc;
+    gauss_rows(canon, self->blur, self->psf_k, self->psf_r, self->hpix, self->nhpix);
+    gauss_cols(self->blur, self->psf_k, self->psf_r, self->ring_pix, self->nring, self->ring_val);
     for (int k = 0; k < self->nring; k++) {
         int p = self->ring_pix[k];
         float w = self->ring_w[k];
         float *a = &EVS_IMG_F(canon, p % W, p / W, 0);
-        const float *b = &EVS_IMG_F(self->blur, p % W, p / W, 0);
+        const float *b = self->ring_val + 3 * (size_t)k;
         for (int c = 0; c < 3; c++)
             a[c] = (1 - w) * a[c] + w * b[c];
     }
