@@ -7,6 +7,8 @@
  *   bench_synth graph MODEL [K...]    k-NN vs complete graph on a real model
  *   bench_synth rate MODEL LABELS [AUDIO]  synthesis speed on a real model,
  *                                     without and with H.264 encoding
+ *   bench_synth face MODEL [FRAMES]   the renderer alone: canonical face,
+ *                                     its reconstruction step, the paste
  */
 #include "evs_media.h"
 #include "evs_synth.h"
@@ -466,8 +468,62 @@ static int bench_rate(int argc, char **argv)
     return 0;
 }
 
+/* The canonical-face renderer alone and its reconstruction step alone,
+ * driven by the model's own frames, CPU time per frame (median of 5). */
+static int bench_face(int argc, char **argv)
+{
+    if (argc < 1)
+        return fprintf(stderr, "usage: bench_synth face MODEL [FRAMES]\n"), 2;
+    EvsModel *m = NULL;
+    EvsRenderer *r = NULL;
+    EvsImage *canon = NULL, *frame = NULL;
+    int n = argc > 1 ? atoi(argv[1]) : 500;
+    if (evs_model_load(argv[0], &m) < 0 || evs_renderer_new(&r, m, NULL) < 0 ||
+        evs_image_alloc(&canon, m->width, m->height, EVS_PIX_RGBF) < 0 ||
+        evs_image_alloc(&frame, m->src_width, m->src_height, EVS_PIX_RGB24) < 0)
+        return fprintf(stderr, "bench_synth: %s\n", evs_error_message()), 1;
+    const float *c[16];
+    float *tex = NULL;
+    size_t maxdim = 0;
+    for (int i = 0; i < m->nregions; i++)
+        if ((size_t)m->regions[i].dim > maxdim)
+            maxdim = (size_t)m->regions[i].dim;
+    tex = malloc(sizeof(float) * maxdim);
+    double tf[5], tr[5], tp[5];
+    for (int run = 0; run < 5; run++) {
+        double c0 = cpu_now();
+        for (int f = 0; f < n; f++) {
+            for (int i = 0; i < m->nregions && i < 16; i++)
+                c[i] = EVS_MODEL_COEFFS(&m->regions[i], f % m->nframes);
+            evs_renderer_face(r, c, canon);
+        }
+        tf[run] = (cpu_now() - c0) / n;
+        c0 = cpu_now();
+        for (int f = 0; f < n; f++)
+            for (int i = 0; i < m->nregions; i++)
+                evs_model_reconstruct_region(m, i, EVS_MODEL_COEFFS(&m->regions[i], f % m->nframes),
+                                             tex);
+        tr[run] = (cpu_now() - c0) / n;
+        c0 = cpu_now();
+        for (int f = 0; f < n; f++)
+            evs_renderer_frame(r, canon, frame);
+        tp[run] = (cpu_now() - c0) / n;
+    }
+    printf("%s: %d frames x 5; CPU ms per frame: canonical face %.4f (of which reconstruction "
+           "%.4f), paste into the frame %.4f\n",
+           argv[0], n, 1e3 * median(tf, 5), 1e3 * median(tr, 5), 1e3 * median(tp, 5));
+    free(tex);
+    evs_image_free(&canon);
+    evs_image_free(&frame);
+    evs_renderer_free(&r);
+    evs_model_free(&m);
+    return 0;
+}
+
 int main(int argc, char **argv)
 {
+    if (argc >= 2 && !strcmp(argv[1], "face"))
+        return bench_face(argc - 2, argv + 2);
     if (argc >= 2 && !strcmp(argv[1], "scale"))
         return bench_scale(argc - 2, argv + 2);
     if (argc >= 2 && !strcmp(argv[1], "rate"))
@@ -475,6 +531,6 @@ int main(int argc, char **argv)
     if (argc >= 2 && !strcmp(argv[1], "graph"))
         return bench_graph(argc - 2, argv + 2);
     fprintf(stderr, "usage: bench_synth scale [k=K] [N...] | graph MODEL [K...] | rate MODEL "
-                    "LABELS [AUDIO]\n");
+                    "LABELS [AUDIO] | face MODEL [FRAMES]\n");
     return 2;
 }

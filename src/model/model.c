@@ -148,12 +148,27 @@ int evs_model_reconstruct_region(const EvsModel *self, int r, const float *c, fl
     if (r < 0 || r >= self->nregions)
         return evs_fail(EVS_ERR_INVAL, "model", "region %d out of range", r);
     const EvsRegion *R = &self->regions[r];
-    memcpy(out, R->mean, sizeof(float) * (size_t)R->dim);
-    for (int k = 0; k < R->rank; k++) {
-        const float *u = R->basis + (size_t)k * R->dim;
-        float ck = c[k];
-        for (int i = 0; i < R->dim; i++)
-            out[i] += ck * u[i];
+    /* Blocks of the output stay in registers/L1 while all K basis columns
+     * stream past, instead of K read-modify-write passes over the whole
+     * texture; each element still sums m + c_0 u_0 + c_1 u_1 + ... in
+     * that order, so the result is bit-identical to the plain loop. */
+    enum { BLOCK = 256 };
+    size_t dim = (size_t)R->dim;
+    for (size_t i0 = 0; i0 < dim; i0 += BLOCK) {
+        size_t n = dim - i0 < BLOCK ? dim - i0 : BLOCK;
+        float acc[BLOCK];
+        memcpy(acc, R->mean + i0, sizeof(float) * n);
+        for (int k = 0; k < R->rank; k++) {
+            const float *u = R->basis + (size_t)k * dim + i0;
+            float ck = c[k];
+            if (n == BLOCK) /* a constant trip count, which GCC vectorises at -O2 */
+                for (size_t i = 0; i < BLOCK; i++)
+                    acc[i] += ck * u[i];
+            else
+                for (size_t i = 0; i < n; i++)
+                    acc[i] += ck * u[i];
+        }
+        memcpy(out + i0, acc, sizeof(float) * n);
     }
     return 0;
 }
