@@ -13,6 +13,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include "ahead.h"
 #include "evs_media.h"
 #include "evs_track.h"
 
@@ -990,11 +991,12 @@ int evs_synth_run(const EvsSynthOpts *o)
     EvsLabels *lab = NULL, *aligned = NULL;
     EvsSynth *s = NULL;
     EvsSynthPlan *plan = NULL;
-    EvsImage *canon = NULL, *frame = NULL;
+    EvsImage *canon = NULL;
     EvsVideoWriter *w = NULL;
     EvsVideoReader *vr = NULL;
     EvsTracker *tr = NULL;
     EvsProgress *bar = NULL;
+    EvsRenderAhead *ahead = NULL;
     float *pcm = NULL;
     int64_t npcm = 0;
     int pcm_rate = 44100;
@@ -1091,8 +1093,6 @@ int evs_synth_run(const EvsSynthOpts *o)
     int ow = o->onto ? vinfo->width : m->src_width, oh = o->onto ? vinfo->height : m->src_height;
     if ((rc = evs_image_alloc(&canon, m->width, m->height, EVS_PIX_RGBF)) < 0)
         goto end;
-    if (!o->onto && (rc = evs_image_alloc(&frame, ow, oh, EVS_PIX_RGB24)) < 0)
-        goto end;
     if (o->output) {
         int num = (int)lround(fps), den = 1;
         if (fabs(fps - num) > 1e-6)
@@ -1117,10 +1117,19 @@ int evs_synth_run(const EvsSynthOpts *o)
 
     EvsWarp last = {0};
     int lost = 0;
+    /* without --onto, frames are rendered on a second thread while this
+     * one encodes them */
+    if (!o->onto && (rc = evs__ahead_new(&ahead, s, m, plan)) < 0)
+        goto end;
     bar = evs_progress_new("synth", nframes);
     for (int f = 0; f < nframes; f++) {
-        if ((rc = evs_synth_render(s, plan, f, canon)) < 0)
+        const EvsImage *out = NULL;
+        if (ahead) {
+            if ((rc = evs__ahead_get(ahead, f, &out)) < 0)
+                goto end;
+        } else if ((rc = evs_synth_render(s, plan, f, canon)) < 0) {
             goto end;
+        }
         if (o->onto) {
             double pts;
             EvsImage *vf = NULL;
@@ -1142,20 +1151,18 @@ int evs_synth_run(const EvsSynthOpts *o)
                 last = res.warp;
             if ((rc = evs_renderer_onto(s->r, canon, &last, vf)) < 0)
                 goto end;
-            frame = vf;
-        } else if ((rc = evs_renderer_frame(s->r, canon, frame)) < 0) {
-            goto end;
+            out = vf; /* owned by the reader */
         }
-        if (w && (rc = evs_video_writer_add_frame(w, frame)) < 0)
+        if (w && (rc = evs_video_writer_add_frame(w, out)) < 0)
             goto end;
         if (o->frames_dir) {
             char path[8192];
             snprintf(path, sizeof(path), "%s/frame%05d.png", fd.tmp, f);
-            if ((rc = evs_image_write(path, frame)) < 0)
+            if ((rc = evs_image_write(path, out)) < 0)
                 goto end;
         }
-        if (o->onto)
-            frame = NULL; /* owned by the reader */
+        if (ahead)
+            evs__ahead_release(ahead, f);
         evs_progress_update(bar, f + 1);
     }
     evs_progress_free(&bar);
@@ -1170,11 +1177,10 @@ int evs_synth_run(const EvsSynthOpts *o)
              nframes / fps, plan->nphones, o->alpha, o->output ? " -> " : "",
              o->output ? o->output : "");
 end:
+    evs__ahead_free(&ahead);
     evs_progress_free(&bar);
     evs_video_writer_free(&w);
     framedir_abort(&fd);
-    if (!o->onto)
-        evs_image_free(&frame);
     evs_image_free(&canon);
     evs_tracker_free(&tr);
     evs_video_free(&vr);

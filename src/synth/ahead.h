@@ -1,0 +1,35 @@
+/* Private to the synth family: frames rendered one ahead on a second
+ * thread, so that rendering (evs_synth_render + evs_renderer_frame) and
+ * encoding each get a core (docs/BENCHMARKS.md, synth).
+ *
+ *   EvsRenderAhead *ah = NULL;
+ *   evs__ahead_new(&ah, synth, model, plan);
+ *   for (f = 0; f < plan->nframes; f++) {
+ *       const EvsImage *frame;
+ *       if ((rc = evs__ahead_get(ah, f, &frame)) < 0) break;  // message relayed
+ *       ... encode frame ...
+ *       evs__ahead_release(ah, f);                          // its buffer may be reused
+ *   }
+ *   evs__ahead_free(&ah);                                     // stops and joins
+ */
+#ifndef EVS_SYNTH_AHEAD_H
+#define EVS_SYNTH_AHEAD_H
+
+#include "evs_synth.h"
+
+typedef struct EvsRenderAhead EvsRenderAhead;
+
+/** Start rendering the full frames of @p plan for @p model (all borrowed;
+ *  the caller must not use @p synth until evs__ahead_free). @return 0 or < 0. */
+int evs__ahead_new(EvsRenderAhead **out, EvsSynth *synth, const EvsModel *model,
+                   const EvsSynthPlan *plan);
+/** Wait for frame @p f (frames in order, each released before f + 2 is
+ *  asked for). @return 0, or the render thread's error, its message
+ *  recorded in this thread. */
+int evs__ahead_get(EvsRenderAhead *self, int f, const EvsImage **frame);
+/** The caller is done with frame @p f. */
+void evs__ahead_release(EvsRenderAhead *self, int f);
+/** Stop the thread (if running), join it and free; sets *self to NULL. */
+void evs__ahead_free(EvsRenderAhead **self);
+
+#endif
