@@ -12,8 +12,16 @@
 typedef struct RegionMask {
     int npix;
     const int *pix;
-    float *w; /* per support pixel */
+    float *w;   /* per support pixel */
+    int *off;   /* per support pixel: its first float in an RGBF image of
+                   the canonical size (evs_image_alloc's stride) */
 } RegionMask;
+
+/* A horizontal run of listed pixels: the passes below work on runs so
+ * that their inner loops are contiguous and vectorise. */
+typedef struct Run {
+    int y, x0, n;
+} Run;
 
 struct EvsRenderer {
     const EvsModel *m;
@@ -24,10 +32,12 @@ struct EvsRenderer {
     EvsImage *blur; /* RGBF scratch: the horizontal pass of the PSF blur */
     int nring;
     int *ring_pix;         /* pixels near the face-mask boundary */
+    int *ring_off;         /* their float offsets, like RegionMask.off */
     float *ring_w;         /* how much of the blurred value they take */
     float *ring_val;       /* scratch: the blurred value of each ring pixel */
-    int nhpix, psf_r;
-    int *hpix;             /* pixels whose horizontal pass the ring reads */
+    int nhrun, nring_run, psf_r;
+    Run *hrun;             /* pixels whose horizontal pass the ring reads */
+    Run *ring_run;         /* the ring pixels, as runs */
     float *psf_k;          /* 2 psf_r + 1 taps */
     EvsImage *alpha;       /* GRAYF: soft face mask for the full-frame paste */
     EvsImage *mouth_alpha; /* GRAYF: soft mouth mask for --onto */
@@ -36,9 +46,11 @@ struct EvsRenderer {
      * so each touched pixel keeps its four canonical taps and weights
      * (bilinear x alpha) and its own background weight */
     int npaste;
-    int *paste_dst; /* byte offset of the pixel in the frame */
-    int *paste_src; /* 4 canonical pixel indices per pixel */
-    float *paste_w; /* 4 weights per pixel (sum = alpha) */
+    int *paste_dst;  /* byte offset of the pixel in the frame */
+    int *paste_src;  /* 4 canonical pixel indices per pixel */
+    int *paste_off;  /* the same 4 taps as float offsets, like RegionMask.off */
+    float *paste_w;  /* 4 weights per pixel (sum = alpha) */
+    float *paste_bg; /* 3 per pixel: (1 - alpha) x the frame's colour */
 };
 
 /* The Gaussian of evs_image_blur (OpenCV GaussianBlur on float images:
@@ -71,67 +83,109 @@ static inline int clampi(int v, int lo, int hi)
     return v < lo ? lo : v > hi ? hi : v;
 }
 
-/* Horizontal pass at pixels @p pix (NULL: all npix) of @p src (nch <= 3
- * channels) into the same pixels of @p dst. */
-static void gauss_rows(const EvsImage *src, EvsImage *dst, const float *k, int r, const int *pix,
-                       int npix)
+/* Runs of @p pix (ascending; NULL: all @p npix pixels of a W-wide image). */
+static Run *make_runs(const int *pix, int npix, int W, int *nruns)
+{
+    Run *run = malloc(sizeof(Run) * (size_t)(npix + 1));
+    int nr = 0;
+    for (int k = 0; run && k < npix; k++) {
+        int p = pix ? pix[k] : k, x = p % W, y = p / W;
+        if (nr && run[nr - 1].y == y && run[nr - 1].x0 + run[nr - 1].n == x)
+            run[nr - 1].n++;
+        else
+            run[nr++] = (Run){y, x, 1};
+    }
+    *nruns = nr;
+    return run;
+}
+
+/* o[j] = sum_i k[i] in[j + nch i], summed in i order like the per-pixel
+ * form, over m floats. */
+static void conv_span(const float *in, int step, const float *k, int taps, float *o, int m)
+{
+    for (int j = 0; j < m; j++)
+        o[j] = 0;
+    for (int i = 0; i < taps; i++) {
+        const float *a = in + (size_t)i * step;
+        float ki = k[i];
+        for (int j = 0; j < m; j++)
+            o[j] += ki * a[j];
+    }
+}
+
+/* Horizontal pass of @p src (nch <= 3 channels) at the pixels of @p run
+ * into the same pixels of @p dst; the border replicates. */
+static void gauss_rows(const EvsImage *src, EvsImage *dst, const float *k, int r, const Run *run,
+                       int nruns)
 {
     int W = src->width, nch = src->channels;
-    for (int q = 0; q < npix; q++) {
-        int p = pix ? pix[q] : q, x = p % W, y = p / W;
-        const float *row = (const float *)EVS_IMG_ROW(src, y);
-        float s[3] = {0, 0, 0};
-        if (x >= r && x + r < W) {
-            const float *p = row + (size_t)(x - r) * nch;
-            for (int i = 0; i <= 2 * r; i++)
-                for (int c = 0; c < nch; c++)
-                    s[c] += k[i] * p[i * nch + c];
-        } else {
+    for (int q = 0; q < nruns; q++) {
+        const float *row = (const float *)EVS_IMG_ROW(src, run[q].y);
+        float *out = (float *)EVS_IMG_ROW(dst, run[q].y);
+        int a = run[q].x0, b = a + run[q].n;
+        int ia = a > r ? a : r, ib = b < W - r ? b : W - r; /* no clamping in [ia, ib) */
+        if (ia < ib)
+            conv_span(row + (size_t)(ia - r) * nch, nch, k, 2 * r + 1, out + (size_t)ia * nch,
+                      (ib - ia) * nch);
+        else
+            ia = ib = b;
+        for (int x = a; x < b; x++) {
+            if (x == ia)
+                x = ib;
+            if (x >= b)
+                break;
+            float s[3] = {0, 0, 0};
             for (int i = 0; i <= 2 * r; i++) {
                 const float *p = row + (size_t)clampi(x + i - r, 0, W - 1) * nch;
                 for (int c = 0; c < nch; c++)
                     s[c] += k[i] * p[c];
             }
+            for (int c = 0; c < nch; c++)
+                out[(size_t)x * nch + c] = s[c];
         }
-        float *d = &EVS_IMG_F(dst, x, y, 0);
-        for (int c = 0; c < nch; c++)
-            d[c] = s[c];
     }
 }
 
-/* Vertical pass over @p tmp (the rows pass) at pixels @p pix (NULL: all
- * npix), into @p out (nch floats per listed pixel). */
-static void gauss_cols(const EvsImage *tmp, const float *k, int r, const int *pix, int npix,
+/* Vertical pass over @p tmp (the rows pass) at the pixels of @p run, into
+ * @p out (nch floats per pixel, in run order). */
+static void gauss_cols(const EvsImage *tmp, const float *k, int r, const Run *run, int nruns,
                        float *out)
 {
-    int W = tmp->width, H = tmp->height, nch = tmp->channels;
-    for (int q = 0; q < npix; q++) {
-        int p = pix ? pix[q] : q, x = p % W, y = p / W;
-        float s[3] = {0, 0, 0};
-        for (int i = 0; i <= 2 * r; i++) {
-            const float *p = &EVS_IMG_F(tmp, x, clampi(y + i - r, 0, H - 1), 0);
-            for (int c = 0; c < nch; c++)
-                s[c] += k[i] * p[c];
+    int H = tmp->height, nch = tmp->channels, taps = 2 * r + 1;
+    size_t step = tmp->stride / sizeof(float);
+    for (int q = 0; q < nruns; q++) {
+        int y = run[q].y, m = run[q].n * nch;
+        const float *col = (const float *)tmp->data + (size_t)run[q].x0 * nch;
+        if (y >= r && y + r < H) {
+            conv_span(col + (size_t)(y - r) * step, (int)step, k, taps, out, m);
+        } else {
+            for (int j = 0; j < m; j++)
+                out[j] = 0;
+            for (int i = 0; i < taps; i++) {
+                const float *a = col + (size_t)clampi(y + i - r, 0, H - 1) * step;
+                for (int j = 0; j < m; j++)
+                    out[j] += k[i] * a[j];
+            }
         }
-        for (int c = 0; c < nch; c++)
-            out[(size_t)q * nch + c] = s[c];
+        out += m;
     }
 }
 
 /* Whole-image Gaussian (mask preparation, once per renderer). */
 static int gauss_blur(const EvsImage *src, double sigma, EvsImage *dst)
 {
-    int rc = 0, r, W = src->width, H = src->height, n = W * H, nch = src->channels;
+    int rc = 0, r, nruns, W = src->width, H = src->height, n = W * H, nch = src->channels;
     EvsImage *tmp = NULL;
     float *k = gauss_kernel(sigma, &r), *out = malloc(sizeof(float) * (size_t)n * nch);
-    if (!k || !out) {
+    Run *run = make_runs(NULL, n, W, &nruns);
+    if (!k || !out || !run) {
         rc = evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
         goto end;
     }
     if ((rc = evs_image_alloc(&tmp, W, H, src->fmt)) < 0)
         goto end;
-    gauss_rows(src, tmp, k, r, NULL, n);
-    gauss_cols(tmp, k, r, NULL, n, out);
+    gauss_rows(src, tmp, k, r, run, nruns);
+    gauss_cols(tmp, k, r, run, nruns, out);
     for (int i = 0; i < n; i++)
         for (int c = 0; c < nch; c++)
             EVS_IMG_F(dst, i % W, i / W, c) = out[(size_t)i * nch + c];
@@ -139,6 +193,7 @@ end:
     evs_image_free(&tmp);
     free(k);
     free(out);
+    free(run);
     return rc;
 }
 
@@ -159,6 +214,15 @@ static void taps(int W, int H, double u, double v, int idx[4], float w[4])
     w[0] = (1 - fx) * (1 - fy), w[1] = fx * (1 - fy), w[2] = (1 - fx) * fy, w[3] = fx * fy;
 }
 
+/* Offset of canonical pixel @p p's first float in an image laid out like
+ * the renderer's own RGBF buffers (the caller's canon normally is: same
+ * allocator, same size), so the per-frame loops need no division. */
+static int canon_off(const EvsRenderer *r, int p)
+{
+    int W = r->m->width;
+    return (int)((size_t)(p / W) * (r->bg->stride / sizeof(float)) + (size_t)(p % W) * 3);
+}
+
 static int build_paste(EvsRenderer *r)
 {
     const EvsModel *m = r->m;
@@ -171,7 +235,9 @@ static int build_paste(EvsRenderer *r)
     r->paste_dst = malloc(sizeof(int) * cap);
     r->paste_src = malloc(sizeof(int) * 4 * cap);
     r->paste_w = malloc(sizeof(float) * 4 * cap);
-    if (!r->paste_dst || !r->paste_src || !r->paste_w)
+    r->paste_off = malloc(sizeof(int) * 4 * cap);
+    r->paste_bg = malloc(sizeof(float) * 3 * cap);
+    if (!r->paste_dst || !r->paste_src || !r->paste_w || !r->paste_off || !r->paste_bg)
         return evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
     for (int y = 0; y < FH; y++)
         for (int x = 0; x < FW; x++) {
@@ -191,7 +257,13 @@ static int build_paste(EvsRenderer *r)
             int q = r->npaste++;
             r->paste_dst[q] = (int)((size_t)y * r->frame_bg->stride + (size_t)x * 3);
             for (int k = 0; k < 4; k++)
-                r->paste_src[4 * q + k] = idx[k], r->paste_w[4 * q + k] = a * tw[k];
+                r->paste_src[4 * q + k] = idx[k], r->paste_w[4 * q + k] = a * tw[k],
+                                     r->paste_off[4 * q + k] = canon_off(r, idx[k]);
+            const uint8_t *px = r->frame_bg->data + r->paste_dst[q];
+            const float *pw = r->paste_w + 4 * q;
+            float sum = pw[0] + pw[1] + pw[2] + pw[3]; /* not a: the same rounding as before */
+            for (int c = 0; c < 3; c++)
+                r->paste_bg[3 * q + c] = (1 - sum) * px[c] * (1.0f / 255.0f);
         }
     return 0;
 }
@@ -203,13 +275,14 @@ void evs_renderer_free(EvsRenderer **self)
     EvsRenderer *r = *self;
     if (r->rm)
         for (int i = 0; i < r->m->nregions; i++)
-            free(r->rm[i].w);
+            free(r->rm[i].w), free(r->rm[i].off);
     free(r->rm);
     free(r->tex);
     free(r->ring_pix);
     free(r->ring_w);
     free(r->ring_val);
-    free(r->hpix);
+    free(r->hrun);
+    free(r->ring_run);
     free(r->psf_k);
     evs_image_free(&r->bg);
     evs_image_free(&r->blur);
@@ -219,6 +292,9 @@ void evs_renderer_free(EvsRenderer **self)
     free(r->paste_dst);
     free(r->paste_src);
     free(r->paste_w);
+    free(r->paste_off);
+    free(r->paste_bg);
+    free(r->ring_off);
     free(r);
     *self = NULL;
 }
@@ -309,19 +385,30 @@ int evs_renderer_new(EvsRenderer **out, const EvsModel *m, const EvsRenderOpts *
             float a = 2 * b;
             EVS_IMG_F(r->alpha, x, y, 0) = a > 1 ? 1 : a;
         }
-    /* the rows pass is needed psf_r rows above and below each ring pixel */
-    if (!(r->psf_k = gauss_kernel(r->o.psf_sigma, &r->psf_r)) ||
-        !(r->ring_val = malloc(sizeof(float) * 3 * (size_t)(r->nring + 1))) ||
-        !(r->hpix = malloc(sizeof(int) * (size_t)W * H))) {
-        rc = evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
-        goto end;
-    }
-    {
-        unsigned char *need = calloc((size_t)W * H, 1);
-        if (!need) {
+    for (int i = 0; i < m->nregions; i++) {
+        RegionMask *q = &r->rm[i];
+        if (!(q->off = malloc(sizeof(int) * (size_t)(q->npix + 1)))) {
             rc = evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
             goto end;
         }
+        for (int k = 0; k < q->npix; k++)
+            q->off[k] = canon_off(r, q->pix[k]);
+    }
+    if (!(r->ring_off = malloc(sizeof(int) * (size_t)(r->nring + 1)))) {
+        rc = evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
+        goto end;
+    }
+    for (int k = 0; k < r->nring; k++)
+        r->ring_off[k] = canon_off(r, r->ring_pix[k]);
+    /* the rows pass is needed psf_r rows above and below each ring pixel */
+    if (!(r->psf_k = gauss_kernel(r->o.psf_sigma, &r->psf_r))) {
+        rc = evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
+        goto end;
+    }
+    int *hpix = NULL;
+    unsigned char *need = calloc((size_t)W * H, 1);
+    if (need && (hpix = malloc(sizeof(int) * (size_t)W * H))) {
+        int nh = 0;
         for (int k = 0; k < r->nring; k++) {
             int x = r->ring_pix[k] % W, y = r->ring_pix[k] / W;
             for (int d = -r->psf_r; d <= r->psf_r; d++)
@@ -329,8 +416,16 @@ int evs_renderer_new(EvsRenderer **out, const EvsModel *m, const EvsRenderOpts *
         }
         for (int i = 0; i < W * H; i++)
             if (need[i])
-                r->hpix[r->nhpix++] = i;
-        free(need);
+                hpix[nh++] = i;
+        r->hrun = make_runs(hpix, nh, W, &r->nhrun);
+        r->ring_run = make_runs(r->ring_pix, r->nring, W, &r->nring_run);
+    }
+    free(need);
+    free(hpix);
+    if (!(r->ring_val = malloc(sizeof(float) * 3 * (size_t)(r->nring + 1))) || !r->hrun ||
+        !r->ring_run) {
+        rc = evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
+        goto end;
     }
     /* --onto pastes only the mouth: soften its outer (chin) edge too */
     if ((rc = gauss_blur(mw, 2.0, r->mouth_alpha)) < 0)
@@ -367,7 +462,8 @@ int evs_renderer_face(EvsRenderer *self, const float *const *coeffs, EvsImage *c
         return evs_fail(EVS_ERR_INVAL, "synth", "render needs an RGBF %dx%d image", W, H);
     for (int y = 0; y < H; y++)
         memcpy(EVS_IMG_ROW(canon, y), EVS_IMG_ROW(self->bg, y), sizeof(float) * 3 * W);
-    int packed = canon->stride == sizeof(float) * 3 * (size_t)W;
+    int fast = canon->stride == self->bg->stride;
+    float *cf = (float *)canon->data;
     for (int i = 0; i < m->nregions; i++) {
         const RegionMask *q = &self->rm[i];
         if ((rc = evs_model_reconstruct_region(m, i, coeffs[i], self->tex)) < 0)
@@ -376,8 +472,7 @@ int evs_renderer_face(EvsRenderer *self, const float *const *coeffs, EvsImage *c
             float w = q->w[k];
             if (w <= 0)
                 continue;
-            float *px = packed ? (float *)canon->data + 3 * (size_t)q->pix[k]
-                               : &EVS_IMG_F(canon, q->pix[k] % W, q->pix[k] / W, 0);
+            float *px = fast ? cf + q->off[k] : &EVS_IMG_F(canon, q->pix[k] % W, q->pix[k] / W, 0);
             px[0] += w * self->tex[3 * k];
             px[1] += w * self->tex[3 * k + 1];
             px[2] += w * self->tex[3 * k + 2];
@@ -388,12 +483,13 @@ int evs_renderer_face(EvsRenderer *self, const float *const *coeffs, EvsImage *c
         for (int x = 0; x < 3 * W; x++)
             row[x] = row[x] < 0 ? 0 : row[x] > 1 ? 1 : row[x];
     }
-    gauss_rows(canon, self->blur, self->psf_k, self->psf_r, self->hpix, self->nhpix);
-    gauss_cols(self->blur, self->psf_k, self->psf_r, self->ring_pix, self->nring, self->ring_val);
+    gauss_rows(canon, self->blur, self->psf_k, self->psf_r, self->hrun, self->nhrun);
+    gauss_cols(self->blur, self->psf_k, self->psf_r, self->ring_run, self->nring_run,
+               self->ring_val);
     for (int k = 0; k < self->nring; k++) {
         int p = self->ring_pix[k];
         float w = self->ring_w[k];
-        float *a = &EVS_IMG_F(canon, p % W, p / W, 0);
+        float *a = fast ? cf + self->ring_off[k] : &EVS_IMG_F(canon, p % W, p / W, 0);
         const float *b = self->ring_val + 3 * (size_t)k;
         for (int c = 0; c < 3; c++)
             a[c] = (1 - w) * a[c] + w * b[c];
@@ -416,18 +512,32 @@ int evs_renderer_frame(EvsRenderer *self, const EvsImage *canon, EvsImage *frame
         memcpy(EVS_IMG_ROW(frame, y), EVS_IMG_ROW(self->frame_bg, y), (size_t)frame->width * 3);
     const float *cf = (const float *)canon->data;
     size_t cstride = canon->stride / sizeof(float);
-    int W = m->width, packed = cstride == (size_t)W * 3;
+    int W = m->width;
+    if (canon->stride == self->bg->stride) {
+        /* the common case, with the taps' offsets precomputed; the sums
+         * run in the same order as the general loop below */
+        for (int q = 0; q < self->npaste; q++) {
+            const int *o = self->paste_off + 4 * q;
+            const float *w = self->paste_w + 4 * q, *b = self->paste_bg + 3 * q;
+            const float *c0 = cf + o[0], *c1 = cf + o[1], *c2 = cf + o[2], *c3 = cf + o[3];
+            uint8_t *px = frame->data + self->paste_dst[q];
+            for (int c = 0; c < 3; c++) {
+                float v = b[c] + w[0] * c0[c] + w[1] * c1[c] + w[2] * c2[c] + w[3] * c3[c];
+                v = v * 255.0f + 0.5f;
+                px[c] = (uint8_t)(v < 0 ? 0 : v > 255 ? 255 : v);
+            }
+        }
+        return 0;
+    }
     for (int q = 0; q < self->npaste; q++) {
         const int *src = self->paste_src + 4 * q;
         const float *w = self->paste_w + 4 * q;
         uint8_t *px = frame->data + self->paste_dst[q];
-        float a = w[0] + w[1] + w[2] + w[3];
         size_t off[4];
         for (int k = 0; k < 4; k++)
-            off[k] = packed ? (size_t)src[k] * 3
-                            : (size_t)(src[k] / W) * cstride + (size_t)(src[k] % W) * 3;
+            off[k] = (size_t)(src[k] / W) * cstride + (size_t)(src[k] % W) * 3;
         for (int c = 0; c < 3; c++) {
-            float v = (1 - a) * px[c] * (1.0f / 255.0f);
+            float v = self->paste_bg[3 * q + c];
             for (int k = 0; k < 4; k++)
                 v += w[k] * cf[off[k] + c];
             v = v * 255.0f + 0.5f;
