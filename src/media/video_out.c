@@ -85,8 +85,10 @@ static int open_video(EvsVideoWriter *w)
      * whole run's CPU time by 18% against "fast" for 1.0 dB less PSNR (42.8
      * against 43.8 dB) and a smaller file (docs/BENCHMARKS.md, synth);
      * EVS_X264_PRESET overrides it for such measurements */
-    const char *preset = getenv("EVS_X264_PRESET");
+    const char *preset = getenv("EVS_X264_PRESET"), *params = getenv("EVS_X264_PARAMS");
     av_opt_set(e->priv_data, "preset", preset && *preset ? preset : "veryfast", 0);
+    if (params && *params) /* x264 "key=value:..." for such measurements */
+        av_opt_set(e->priv_data, "x264-params", params, 0);
     int rc = avcodec_open2(e, c, NULL);
     if (rc < 0)
         return fail_av(w, rc, "cannot open the H.264 encoder");
