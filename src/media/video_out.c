@@ -241,6 +241,36 @@ static int64_t video_time_in_samples(const EvsVideoWriter *w, int64_t frames)
     return av_rescale(frames, (int64_t)w->o.audio_rate * w->o.fps_den, w->o.fps_num);
 }
 
+/* RGB24 -> yuv420p in BT.601 limited range (what the stream is tagged
+ * as), 16-bit fixed point, chroma from the mean of each 2x2 block. It
+ * replaces swscale's bicubic path for the common RGB input: on a 30-s
+ * GRID sentence that conversion was a tenth of the whole run's CPU time
+ * (docs/BENCHMARKS.md, synth). */
+static void rgb_to_yuv420(const EvsImage *src, AVFrame *dst)
+{
+    int W = src->width, H = src->height;
+    for (int y = 0; y < H; y++) {
+        const uint8_t *s = EVS_IMG_ROW(src, y);
+        uint8_t *Y = dst->data[0] + (size_t)y * dst->linesize[0];
+        for (int x = 0; x < W; x++) {
+            int r = s[3 * x], g = s[3 * x + 1], b = s[3 * x + 2];
+            Y[x] = (uint8_t)((16829 * r + 33039 * g + 6416 * b + (16 << 16) + (1 << 15)) >> 16);
+        }
+    }
+    for (int y = 0; y < H / 2; y++) {
+        const uint8_t *a = EVS_IMG_ROW(src, 2 * y), *c = EVS_IMG_ROW(src, 2 * y + 1);
+        uint8_t *U = dst->data[1] + (size_t)y * dst->linesize[1];
+        uint8_t *V = dst->data[2] + (size_t)y * dst->linesize[2];
+        for (int x = 0; x < W / 2; x++) {
+            const uint8_t *p = a + 6 * x, *q = c + 6 * x;
+            int r = p[0] + p[3] + q[0] + q[3], g = p[1] + p[4] + q[1] + q[4];
+            int b = p[2] + p[5] + q[2] + q[5];
+            U[x] = (uint8_t)((-9714 * r - 19070 * g + 28784 * b + (128 << 18) + (1 << 17)) >> 18);
+            V[x] = (uint8_t)((28784 * r - 24103 * g - 4681 * b + (128 << 18) + (1 << 17)) >> 18);
+        }
+    }
+}
+
 int evs_video_writer_add_frame(EvsVideoWriter *self, const EvsImage *frame)
 {
     EvsVideoWriter *w = self;
@@ -256,16 +286,20 @@ int evs_video_writer_add_frame(EvsVideoWriter *self, const EvsImage *frame)
             return rc;
         src = tmp;
     }
+    if ((rc = av_frame_make_writable(w->vframe)) < 0) {
+        rc = fail_av(w, rc, "frame buffer");
+        goto end;
+    }
+    if (src->fmt == EVS_PIX_RGB24 && !getenv("EVS_SWSCALE")) {
+        rgb_to_yuv420(src, w->vframe);
+        goto encode;
+    }
     enum AVPixelFormat sf = src->fmt == EVS_PIX_GRAY8 ? AV_PIX_FMT_GRAY8 : AV_PIX_FMT_RGB24;
     w->sws = sws_getCachedContext(w->sws, src->width, src->height, sf, w->o.width, w->o.height,
                                   AV_PIX_FMT_YUV420P, SWS_BICUBIC, NULL, NULL, NULL);
     if (!w->sws) {
         rc =
             evs_fail(EVS_ERR_UNSUPPORTED, "media", "%s: cannot convert frames to yuv420p", w->path);
-        goto end;
-    }
-    if ((rc = av_frame_make_writable(w->vframe)) < 0) {
-        rc = fail_av(w, rc, "frame buffer");
         goto end;
     }
     size_t row = (size_t)src->width * src->channels;
@@ -282,6 +316,7 @@ int evs_video_writer_add_frame(EvsVideoWriter *self, const EvsImage *frame)
     const uint8_t *sp[4] = {w->scratch};
     int sl[4] = {(int)w->scratch_stride};
     sws_scale(w->sws, sp, sl, 0, src->height, w->vframe->data, w->vframe->linesize);
+encode:
     w->vframe->pts = w->nframes++;
     if ((rc = avcodec_send_frame(w->venc, w->vframe)) < 0) {
         rc = fail_av(w, rc, "video encoder error");
