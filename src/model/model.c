@@ -143,7 +143,8 @@ int evs_model_validate(const EvsModel *m, const char *name)
     return 0;
 }
 
-int evs_model_reconstruct_region(const EvsModel *self, int r, const float *c, float *out)
+__attribute__((target_clones("avx2", "default"))) int
+evs_model_reconstruct_region(const EvsModel *self, int r, const float *c, float *out)
 {
     if (r < 0 || r >= self->nregions)
         return evs_fail(EVS_ERR_INVAL, "model", "region %d out of range", r);

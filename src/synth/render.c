@@ -101,7 +101,8 @@ static Run *make_runs(const int *pix, int npix, int W, int *nruns)
 
 /* o[j] = sum_i k[i] in[j + nch i], summed in i order like the per-pixel
  * form, over m floats. */
-static void conv_span(const float *in, int step, const float *k, int taps, float *o, int m)
+__attribute__((target_clones("avx2", "default"))) static void
+conv_span(const float *in, int step, const float *k, int taps, float *o, int m)
 {
     for (int j = 0; j < m; j++)
         o[j] = 0;
