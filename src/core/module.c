@@ -51,7 +51,10 @@ static void *open_module(const EvsModule *mod, char *why, size_t why_size)
     size_t used = 0;
     for (size_t i = 0; i < sizeof(dirs) / sizeof(dirs[0]); i++) {
         char path[2 * PATH_MAX];
-        if (!dirs[i] || !*dirs[i])
+        int seen = 0; /* the build tree is usually also the executable's */
+        for (size_t j = 0; j < i && !seen; j++)
+            seen = dirs[j] && dirs[i] && !strcmp(dirs[i], dirs[j]);
+        if (!dirs[i] || !*dirs[i] || seen)
             continue;
         snprintf(path, sizeof(path), "%s/%s", dirs[i], mod->file);
         if (access(path, R_OK) != 0) {
