@@ -246,7 +246,8 @@ static int64_t video_time_in_samples(const EvsVideoWriter *w, int64_t frames)
  * replaces swscale's bicubic path for the common RGB input: on a 30-s
  * GRID sentence that conversion was a tenth of the whole run's CPU time
  * (docs/BENCHMARKS.md, synth). */
-__attribute__((target_clones("avx2", "default"))) static void
+/* GCC -O2's "very cheap" vectoriser skips loops of unknown length */
+__attribute__((target_clones("avx2", "default"), optimize("vect-cost-model=dynamic"))) static void
 rgb_to_yuv420(const EvsImage *src, AVFrame *dst)
 {
     int W = src->width, H = src->height;

@@ -101,7 +101,8 @@ static Run *make_runs(const int *pix, int npix, int W, int *nruns)
 
 /* o[j] = sum_i k[i] in[j + nch i], summed in i order like the per-pixel
  * form, over m floats. */
-__attribute__((target_clones("avx2", "default"))) static void
+/* GCC -O2's "very cheap" vectoriser skips loops of unknown length */
+__attribute__((target_clones("avx2", "default"), optimize("vect-cost-model=dynamic"))) static void
 conv_span(const float *in, int step, const float *k, int taps, float *o, int m)
 {
     for (int j = 0; j < m; j++)
