@@ -961,24 +961,20 @@ static int ctx_init(Ctx *x, const EvsModel *m, const EvsEvalOpts *o)
     x->m = m, x->o = o;
     const EvsRegion *M = &m->regions[m->mouth];
     x->K = M->rank, x->dim = M->dim;
-    evs_synth_params_default(&p);
-    if ((rc = evs_synth_new(&x->full, m, &p)) < 0)
-        return rc;
-    p.no_selection = 1;
-    if ((rc = evs_synth_new(&x->vws, m, &p)) < 0)
-        return rc;
-    p.no_selection = 0, p.linear = 1;
-    if ((rc = evs_synth_new(&x->lin, m, &p)) < 0)
-        return rc;
-    p.linear = 0, p.no_blend = 1;
-    if ((rc = evs_synth_new(&x->pwb, m, &p)) < 0)
-        return rc;
-    p.no_blend = 0, p.raw_appearance = 1;
-    if ((rc = evs_synth_new(&x->raw, m, &p)) < 0)
-        return rc;
-    p.raw_appearance = 0, p.no_context = 1;
-    if ((rc = evs_synth_new(&x->noctx, m, &p)) < 0)
-        return rc;
+    /* one synthesiser per system that differs in its parameters */
+    struct {
+        EvsSynth **s;
+        int *flag;
+    } sys[] = {{&x->full, NULL},         {&x->vws, &p.no_selection},
+               {&x->lin, &p.linear},     {&x->pwb, &p.no_blend},
+               {&x->raw, &p.raw_appearance}, {&x->noctx, &p.no_context}};
+    for (size_t k = 0; k < sizeof(sys) / sizeof(sys[0]); k++) {
+        evs_synth_params_default(&p);
+        if (sys[k].flag)
+            *sys[k].flag = 1;
+        if ((rc = evs_synth_new(sys[k].s, m, &p)) < 0)
+            return rc;
+    }
     if ((rc = mask_image(m, M->weight, &x->mouth_mask)) < 0 ||
         (rc = mask_image(m, m->face_mask, &x->face_mask)) < 0)
         return rc;
