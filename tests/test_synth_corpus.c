@@ -30,6 +30,33 @@ static EvsLabels *clip_labels(const EvsModel *m, int c, double scale)
     return l;
 }
 
+/* mean absolute RGB difference (0-255) of two videos over a fixed box,
+ * frame by frame in lockstep; < 0 when they cannot be read */
+static double box_mad(const char *a, const char *b, int x0, int y0, int w, int h)
+{
+    EvsVideoReader *ra = NULL, *rb = NULL;
+    EvsImage *fa = NULL, *fb = NULL;
+    double pts, sum = 0;
+    long n = 0;
+    if (evs_video_open(&ra, a, 0) < 0 || evs_video_open(&rb, b, 0) < 0) {
+        evs_video_free(&ra);
+        return -1;
+    }
+    while (evs_video_read(ra, EVS_PIX_RGB24, &fa, &pts) > 0 &&
+           evs_video_read(rb, EVS_PIX_RGB24, &fb, &pts) > 0) {
+        if (fa->width != fb->width || fa->height != fb->height || x0 + w > fa->width ||
+            y0 + h > fa->height)
+            break;
+        for (int y = y0; y < y0 + h; y++)
+            for (int x = x0; x < x0 + w; x++)
+                for (int c = 0; c < 3; c++)
+                    sum += abs((int)EVS_IMG_U8(fa, x, y, c) - (int)EVS_IMG_U8(fb, x, y, c)), n++;
+    }
+    evs_video_free(&ra);
+    evs_video_free(&rb);
+    return n ? sum / n : -1;
+}
+
 static double clip_end(const EvsModel *m, int c)
 {
     double e = 0;
@@ -184,6 +211,42 @@ int main(void)
         EVS_CHECK(evs_error_message() && strstr(evs_error_message(), "no face"));
         struct stat st;
         EVS_CHECK(stat(fx_tmp("bad.mp4"), &st) != 0);
+    }
+
+    /* ---- --onto a clip from another recording session (bwitzp is warm-lit;
+     * the training clips are not): the new mouth takes the dubbed video's
+     * appearance, so around the mouth the output is closer to the real
+     * video than with --raw-appearance (box: GRID's mouth, 360x288) */
+    {
+        char warm[4600], warmlab[4600];
+        snprintf(warm, sizeof(warm), "%s/video/bwitzp.mpg", corpus);
+        snprintf(warmlab, sizeof(warmlab), "%s/align/bwitzp.align", corpus);
+        if (access(warm, R_OK) == 0 && access(warmlab, R_OK) == 0) {
+            EvsSynthOpts o;
+            evs_synth_opts_default(&o);
+            o.model = fx_tmp("m.evsm");
+            o.labels = warmlab;
+            o.onto = warm;
+            o.output = fx_tmp("onto_norm.mp4");
+            EVS_CHECK_MSG(evs_synth_run(&o) == 0, "--onto bwitzp: %s", evs_error_message());
+            o.params.raw_appearance = 1;
+            o.output = fx_tmp("onto_raw.mp4");
+            EVS_CHECK_MSG(evs_synth_run(&o) == 0, "--onto bwitzp raw: %s", evs_error_message());
+            double dn = box_mad(fx_tmp("onto_norm.mp4"), warm, 135, 170, 90, 70);
+            double dr = box_mad(fx_tmp("onto_raw.mp4"), warm, 135, 170, 90, 70);
+            fprintf(stderr, "--onto bwitzp, mouth box mean |difference| to the real video: "
+                            "%.2f with its appearance, %.2f raw\n",
+                    dn, dr);
+            EVS_CHECK(dn > 0 && dr > 0);
+            /* measured 10.5 against 14.4 (27 % closer); without the
+             * adaptation (only the model's own normalisation) 13.6, 5 % */
+            EVS_CHECK_MSG(dn < 0.85 * dr,
+                          "appearance adaptation did not bring the mouth 15 %% closer "
+                          "(%.2f vs %.2f)",
+                          dn, dr);
+        } else {
+            fprintf(stderr, "skipped the appearance check: no bundled bwitzp\n");
+        }
     }
 
     evs_synth_free(&s);
