@@ -428,6 +428,9 @@ typedef struct Ctx {
     const EvsEvalOpts *o;
     EvsSynth *full, *vws, *lin, *pwb, *raw, *noctx;
     float **app; /* per region: the scored clip's mean coefficients (its appearance) */
+    /* training mouth vectors for the nearest-neighbour distance, as doubles:
+     * appearance-normalised (every system but one) and raw */
+    double *train_norm, *train_raw;
     EvsImage *mouth_mask, *face_mask;
     float *class_mean; /* mouth rank x nvisemes */
     int *class_n;
@@ -521,22 +524,31 @@ static int stretch_labels(const EvsLabels *src, double dur, EvsLabels **out)
 /* RMSE of two trajectories after removing each one's temporal mean: the
  * motion error without the constant offset a small misregistration or a
  * change of session adds to every frame. Frames where valid[f] is 0 skip. */
-static double centred_rmse(const double *a, const float *b, const int *valid, int n, int K)
+/* Temporal means of both trajectories over the valid frames (K <= 512).
+ * @return the number of valid frames. */
+static int traj_means(const double *a, const float *b, const int *valid, int n, int K, double *ma,
+                      double *mb)
 {
-    double ma[512] = {0}, mb[512] = {0}, e = 0;
     int c = 0;
-    if (K > 512)
-        return NAN;
+    for (int k = 0; k < K; k++)
+        ma[k] = mb[k] = 0;
     for (int f = 0; f < n; f++)
         if (valid[f]) {
             for (int k = 0; k < K; k++)
                 ma[k] += a[(size_t)f * K + k], mb[k] += b[(size_t)f * K + k];
             c++;
         }
+    for (int k = 0; k < K && c; k++)
+        ma[k] /= c, mb[k] /= c;
+    return c;
+}
+
+static double centred_rmse(const double *a, const float *b, const int *valid, int n, int K)
+{
+    double ma[512], mb[512], e = 0;
+    int c = K > 512 ? 0 : traj_means(a, b, valid, n, K, ma, mb);
     if (!c)
         return NAN;
-    for (int k = 0; k < K; k++)
-        ma[k] /= c, mb[k] /= c;
     for (int f = 0; f < n; f++)
         if (valid[f])
             for (int k = 0; k < K; k++) {
@@ -551,20 +563,10 @@ static double centred_rmse(const double *a, const float *b, const int *valid, in
  * whatever the session offset. */
 static double centred_r(const double *a, const float *b, const int *valid, int n, int K)
 {
-    double ma[512] = {0}, mb[512] = {0}, sab = 0, saa = 0, sbb = 0;
-    int c = 0;
-    if (K > 512)
-        return NAN;
-    for (int f = 0; f < n; f++)
-        if (valid[f]) {
-            for (int k = 0; k < K; k++)
-                ma[k] += a[(size_t)f * K + k], mb[k] += b[(size_t)f * K + k];
-            c++;
-        }
+    double ma[512], mb[512], sab = 0, saa = 0, sbb = 0;
+    int c = K > 512 ? 0 : traj_means(a, b, valid, n, K, ma, mb);
     if (c < 2)
         return NAN;
-    for (int k = 0; k < K; k++)
-        ma[k] /= c, mb[k] /= c;
     for (int f = 0; f < n; f++)
         if (valid[f])
             for (int k = 0; k < K; k++) {
@@ -710,11 +712,6 @@ static int score_clip(Ctx *x, EvsEvalResult *res, int ci, Clip *c, Clip **others
         }
         free(ma), free(mb);
     }
-    double *train = malloc(sizeof(double) * (size_t)K * m->nframes);
-    if (!train) {
-        rc = evs_fail(EVS_ERR_NOMEM, "eval", "out of memory");
-        goto end;
-    }
     int want_traj = !res->traj_real;
     if (want_traj) {
         res->traj_n = n;
@@ -733,24 +730,25 @@ static int score_clip(Ctx *x, EvsEvalResult *res, int ci, Clip *c, Clip **others
             while (f < n - 1 && !valid[f])
                 f++;
             moments[k] = f;
-            if (valid[f] && (rc = evs_image_copy(&res->strip[0][k], c->canon[f])) < 0) {
-                free(train);
+            if (valid[f] && (rc = evs_image_copy(&res->strip[0][k], c->canon[f])) < 0)
                 goto end;
-            }
         }
     }
 
     /* the clip's appearance: mean coefficients of every region over its
-     * registered frames (labels not needed, as for a video to be dubbed) */
+     * registered frames (labels not needed, as for a video to be dubbed);
+     * the mouth's are the real coefficients projected above */
     for (int r = 0; r < m->nregions; r++) {
         int Kr = m->regions[r].rank;
         double *acc = calloc((size_t)Kr + 1, sizeof(double));
         if (!acc) {
-            free(train);
             rc = evs_fail(EVS_ERR_NOMEM, "eval", "out of memory");
             goto end;
         }
-        for (int f = 0; f < n; f++) {
+        for (int i = 0; i < nv && r == m->mouth; i++)
+            for (int k = 0; k < Kr; k++)
+                acc[k] += rv[(size_t)i * K + k];
+        for (int f = 0; f < n && r != m->mouth; f++) {
             if (!valid[f])
                 continue;
             evs_model_project_image(m, r, c->canon[f], x->coef[r]);
@@ -763,14 +761,11 @@ static int score_clip(Ctx *x, EvsEvalResult *res, int ci, Clip *c, Clip **others
     }
     /* photorealism is judged with the lighting taken out: each texture's
      * appearance-normalised coefficients against the training ones */
-    const float *xn = evs_synth_coeffs(x->full, m->mouth);
-    for (size_t i = 0; i < (size_t)K * m->nframes; i++)
-        train[i] = xn[i];
     {
         double *q = malloc(sizeof(double) * (size_t)K * nv + 1), sum = 0;
         float *off = malloc(sizeof(float) * (size_t)K + 1);
         if (!q || !off) {
-            free(q), free(off), free(train);
+            free(q), free(off);
             rc = evs_fail(EVS_ERR_NOMEM, "eval", "out of memory");
             goto end;
         }
@@ -778,16 +773,14 @@ static int score_clip(Ctx *x, EvsEvalResult *res, int ci, Clip *c, Clip **others
         for (int i = 0; i < nv; i++)
             for (int k = 0; k < K; k++)
                 q[(size_t)i * K + k] = rv[(size_t)i * K + k] - off[k];
-        if ((rc = evs_eval_nearest(q, nv, train, m->nframes, K, NULL, nn)) >= 0) {
+        if ((rc = evs_eval_nearest(q, nv, x->train_norm, m->nframes, K, NULL, nn)) >= 0) {
             for (int i = 0; i < nv; i++)
                 sum += nn[i];
             ec->real_nn_dist = sum / nv / sqrt(x->dim);
         }
         free(q), free(off);
-        if (rc < 0) {
-            free(train);
+        if (rc < 0)
             goto end;
-        }
     }
 
     for (int s = 0; s < res->nsys && rc >= 0; s++) {
@@ -873,20 +866,13 @@ static int score_clip(Ctx *x, EvsEvalResult *res, int ci, Clip *c, Clip **others
             for (int k = 0; k < K; k++)
                 allm[(size_t)f * K + k] = mouth[(size_t)f * K + k] - p->app[m->mouth][k];
         sc->path_per_s = evs_eval_path_length(allm, n, K) / c->dur;
-        const float *sxn = evs_synth_coeffs(sy, m->mouth);
-        double *strain = sxn == xn ? train : malloc(sizeof(double) * (size_t)K * m->nframes);
-        for (size_t i = 0; strain && strain != train && i < (size_t)K * m->nframes; i++)
-            strain[i] = sxn[i];
-        if (!strain)
-            rc = evs_fail(EVS_ERR_NOMEM, "eval", "out of memory");
-        else if ((rc = evs_eval_nearest(allm, n, strain, m->nframes, K, NULL, nn)) >= 0) {
+        const double *train = sy == x->raw ? x->train_raw : x->train_norm;
+        if ((rc = evs_eval_nearest(allm, n, train, m->nframes, K, NULL, nn)) >= 0) {
             double sum = 0;
             for (int i = 0; i < n; i++)
                 sum += nn[i];
             sc->nn_dist = sum / n / sqrt(x->dim);
         }
-        if (strain != train)
-            free(strain);
         free(allm);
         if (rc < 0)
             break;
@@ -933,7 +919,6 @@ static int score_clip(Ctx *x, EvsEvalResult *res, int ci, Clip *c, Clip **others
         sc->mis_coef_rmse = nmis ? mis_coef / nmis : NAN;
         sc->mis_coef_rmse_centred = nmis ? mis_cen / nmis : NAN;
     }
-    free(train);
 end:
     evs_synth_plan_free(&p);
     evs_labels_free(&mis);
@@ -975,6 +960,14 @@ static int ctx_init(Ctx *x, const EvsModel *m, const EvsEvalOpts *o)
         if ((rc = evs_synth_new(sys[k].s, m, &p)) < 0)
             return rc;
     }
+    size_t nt = (size_t)x->K * m->nframes;
+    const float *xn = evs_synth_coeffs(x->full, m->mouth);
+    x->train_norm = malloc(sizeof(double) * nt + 1);
+    x->train_raw = malloc(sizeof(double) * nt + 1);
+    if (!x->train_norm || !x->train_raw)
+        return evs_fail(EVS_ERR_NOMEM, "eval", "out of memory");
+    for (size_t i = 0; i < nt; i++)
+        x->train_norm[i] = xn[i], x->train_raw[i] = M->coeffs[i];
     if ((rc = mask_image(m, M->weight, &x->mouth_mask)) < 0 ||
         (rc = mask_image(m, m->face_mask, &x->face_mask)) < 0)
         return rc;
@@ -996,7 +989,6 @@ static int ctx_init(Ctx *x, const EvsModel *m, const EvsEvalOpts *o)
             return evs_fail(EVS_ERR_NOMEM, "eval", "out of memory");
     /* class means over the model's units (one per phone occurrence), of the
      * appearance-normalised coefficients the full method works on */
-    const float *xn = evs_synth_coeffs(x->full, m->mouth);
     for (int u = 0; u < m->nunits; u++) {
         int v = m->units[u].viseme;
         if (v < 0 || v >= m->nvisemes)
@@ -1049,6 +1041,7 @@ static void ctx_clear(Ctx *x)
         if (x->app)
             free(x->app[r]);
     }
+    free(x->train_norm), free(x->train_raw);
     free(x->coef), free(x->app), free(x->tex), free(x->rec), free(x->cbuf);
     free(x->class_mean), free(x->class_n);
 }

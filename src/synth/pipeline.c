@@ -597,23 +597,29 @@ static int choose_pools(EvsSynth *s, const EvsLabels *phones, const int *cls, in
 {
     const EvsModel *m = s->m;
     int n = phones->n, need = s->p.ctx_min > 0 ? s->p.ctx_min : EVS_SYNTH_CTX_MIN;
+    int *id = malloc(sizeof(int) * (size_t)n);
+    if (!id)
+        return evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
+    for (int i = 0; i < n; i++)
+        id[i] = model_phone(m, phones->v[i].sym);
     for (int i = 0; i < n; i++) {
-        int ph = model_phone(m, phones->v[i].sym);
-        int lp = i > 0 ? model_phone(m, phones->v[i - 1].sym) : CTX_EDGE;
-        int rp = i + 1 < n ? model_phone(m, phones->v[i + 1].sym) : CTX_EDGE;
+        int ph = id[i], lp = i > 0 ? id[i - 1] : CTX_EDGE, rp = i + 1 < n ? id[i + 1] : CTX_EDGE;
         int lc = i > 0 ? cls[i - 1] : CTX_EDGE, rc_ = i + 1 < n ? cls[i + 1] : CTX_EDGE;
         int keys[4][4] = {{0, ph, lp, rp}, {1, cls[i], lc, rc_}, {2, cls[i], lc, 0},
                           {3, cls[i], 0, 0}};
         int first = s->p.no_context ? 3 : ph >= 0 && lp != -1 && rp != -1 ? 0 : 1;
         for (int lv = first; lv < 4; lv++) {
-            int id = pool_get(s, keys[lv][0], keys[lv][1], keys[lv][2], keys[lv][3]);
-            if (id < 0)
-                return id;
-            pool[i] = id;
-            if (s->pool_off[id + 1] - s->pool_off[id] >= need)
+            int p = pool_get(s, keys[lv][0], keys[lv][1], keys[lv][2], keys[lv][3]);
+            if (p < 0) {
+                free(id);
+                return p;
+            }
+            pool[i] = p;
+            if (s->pool_off[p + 1] - s->pool_off[p] >= need)
                 break;
         }
     }
+    free(id);
     return 0;
 }
 
