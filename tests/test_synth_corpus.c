@@ -126,19 +126,36 @@ int main(void)
     EvsSynth *s = NULL;
     EVS_CHECK(evs_synth_new(&s, m, NULL) == 0);
 
-    /* ---- emphasis over all training sentences */
+    /* ---- emphasis over all training sentences; the unit-pair table and
+     * Dijkstra per query select the same units */
+    EvsSynth *sd = NULL;
+    EvsSynthParams pd;
+    evs_synth_params_default(&pd);
+    pd.no_table = 1;
+    EVS_CHECK(evs_synth_new(&sd, m, &pd) == 0);
+    EVS_CHECK(s && evs_synth_table_units(s) > 0 && sd && evs_synth_table_units(sd) == 0);
     double alphas[5] = {0, .25, .5, .75, 1}, plen[5] = {0};
+    int differ = 0, compared = 0;
     for (int c = 0; c < m->nclips; c++) {
         EvsLabels *l = clip_labels(m, c, 1.0);
         for (int a = 0; a < 5; a++) {
-            EvsSynthPlan *p = NULL;
+            EvsSynthPlan *p = NULL, *q = NULL;
             EVS_CHECK(evs_synth_plan_new(s, l, alphas[a], 25, 0, &p) == 0);
+            EVS_CHECK(sd && evs_synth_plan_new(sd, l, alphas[a], 25, 0, &q) == 0);
             if (p)
                 plen[a] += fx_path_length(p);
+            if (p && q) {
+                compared++;
+                differ += memcmp(p->unit, q->unit, sizeof(int) * p->nphones) != 0;
+            }
             evs_synth_plan_free(&p);
+            evs_synth_plan_free(&q);
         }
         evs_labels_free(&l);
     }
+    EVS_CHECK_MSG(compared > 0 && differ == 0, "table vs Dijkstra: %d of %d plans differ", differ,
+                  compared);
+    evs_synth_free(&sd);
     double rho = fx_rho5(plen);
     fprintf(stderr, "mouth path length by alpha 0..1: %.1f %.1f %.1f %.1f %.1f, Spearman %.2f\n",
             plen[0], plen[1], plen[2], plen[3], plen[4], rho);

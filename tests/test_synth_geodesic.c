@@ -207,6 +207,75 @@ int main(void)
         snprintf(cmd, sizeof(cmd), "rm -rf %s", cdir);
         EVS_CHECK(system(cmd) == 0);
     }
+    /* the unit-pair table: every entry equals Floyd-Warshall, on 1 and 3
+     * threads, built fresh, read from its cache, and rebuilt after the cache
+     * file is corrupted */
+    {
+        char cdir[] = "/tmp/evs-test-gtab-XXXXXX";
+        EVS_CHECK(mkdtemp(cdir) != NULL);
+        int nodes[25];
+        for (int i = 0; i < 25; i++)
+            nodes[i] = (i * 7 + 3) % n; /* distinct: 7 and 70 are not coprime, so check */
+        int distinct = 1;
+        for (int i = 0; i < 25; i++)
+            for (int k = 0; k < i; k++)
+                distinct &= nodes[i] != nodes[k];
+        if (!distinct)
+            for (int i = 0; i < 25; i++)
+                nodes[i] = 2 * i + 1;
+        EvsGeoOpts ok6 = {.beta = 2, .knn = 6}, ocomp = {.beta = 2};
+        const EvsGeoOpts *os[2] = {&ocomp, &ok6};
+        for (int gi = 0; gi < 2; gi++) {
+            EVS_CHECK(evs_geograph_new(&g, x, dim, n, dim, os[gi]) == 0);
+            double *D = floyd(g);
+            for (int pass = 0; pass < 4; pass++) {
+                EvsGeoTable *t = NULL;
+                if (pass == 3) {
+                    char cmd[256];
+                    snprintf(cmd, sizeof(cmd),
+                             "for f in %s/gtab-*.bin; do printf 'garbage' | dd of=$f bs=1 "
+                             "seek=100 conv=notrunc 2>/dev/null; done",
+                             cdir);
+                    EVS_CHECK(system(cmd) == 0);
+                }
+                EVS_CHECK(evs_geotable_new(&t, g, nodes, 25, pass == 0 ? 1 : 3,
+                                           pass == 0 ? NULL : cdir) == 0);
+                EVS_CHECK(evs_geotable_size(t) == 25);
+                int bad = 0, inexact = 0;
+                double dist[70];
+                for (int i = 0; i < 25; i++) {
+                    EVS_CHECK(evs_geotable_row(t, nodes[i]) == i);
+                    const double *row = evs_geotable_dist(t, i);
+                    evs_geograph_dijkstra(g, &nodes[i], 1, NULL, 0, dist, NULL);
+                    for (int k = 0; k < 25; k++) {
+                        /* float edge weights against Floyd's doubles */
+                        bad += !(fabs(row[k] - D[nodes[i] * n + nodes[k]]) <=
+                                 1e-5 * (1 + D[nodes[i] * n + nodes[k]]));
+                        inexact += row[k] != dist[nodes[k]]; /* the same sums, bit for bit */
+                    }
+                }
+                EVS_CHECK_MSG(bad == 0, "table pass %d graph %d: %d entries differ", pass, gi,
+                              bad);
+                EVS_CHECK_MSG(inexact == 0, "table pass %d graph %d: %d entries not Dijkstra's",
+                              pass, gi, inexact);
+                EVS_CHECK(evs_geotable_row(t, 0) == -1 || nodes[evs_geotable_row(t, 0)] == 0);
+                evs_geotable_free(&t);
+                EVS_CHECK(t == NULL);
+            }
+            free(D);
+            evs_geograph_free(&g);
+        }
+        int dup[3] = {1, 2, 1};
+        EvsGeoTable *t = NULL;
+        EVS_CHECK(evs_geograph_new(&g, x, dim, n, dim, NULL) == 0);
+        EVS_CHECK(evs_geotable_new(&t, g, dup, 3, 1, NULL) == EVS_ERR_INVAL && t == NULL);
+        dup[2] = n;
+        EVS_CHECK(evs_geotable_new(&t, g, dup, 3, 1, NULL) == EVS_ERR_INVAL && t == NULL);
+        evs_geograph_free(&g);
+        char cmd[256];
+        snprintf(cmd, sizeof(cmd), "rm -rf %s", cdir);
+        EVS_CHECK(system(cmd) == 0);
+    }
     /* Gabriel pruning keeps every distance of the unpruned candidate graph (beta 2) */
     {
         EvsGeoOpts o1 = {.beta = 2, .knn = 20}, o2 = {.beta = 2, .knn = 20, .gabriel = 1};

@@ -133,6 +133,16 @@ int main(void)
                 }
                 evs_select_cache_free(&cache);
                 EVS_CHECK(cache == NULL);
+                /* lookups in the unit-pair table pick the same units */
+                EvsGeoTable *table = NULL;
+                EVS_CHECK(evs_geotable_new(&table, g, p.cand, p.off[p.ncls], 2, NULL) == 0);
+                EVS_CHECK(evs_select_cache_new(&cache, p.ncls) == 0);
+                evs_select_cache_set_table(cache, table);
+                EVS_CHECK(evs_select_units_cached(g, p.cls, p.nph, p.off, p.cand, p.ncls,
+                                                  alphas[a], cache, cached, NULL) == 0);
+                EVS_CHECK(memcmp(cached, got, sizeof(int) * p.nph) == 0);
+                evs_select_cache_free(&cache);
+                evs_geotable_free(&table);
             }
             trials++;
             for (int i = 0; i < p.nph; i++) {

@@ -73,6 +73,9 @@ void evs_warn(const char *domain, const char *fmt, ...) __attribute__((format(pr
 
 /* -------------------------------------------------------------- progress */
 
+/** Monotonic wall-clock seconds (arbitrary origin), for stage timings. */
+double evs_seconds(void);
+
 typedef struct EvsProgress EvsProgress;
 /** A progress bar on stderr, drawn only when stderr is a terminal and the
  *  log level is not quiet. @param total number of steps (0 if unknown). */

@@ -13,7 +13,7 @@ struct EvsProgress {
     double last_draw, t0;
 };
 
-static double now_s(void)
+double evs_seconds(void)
 {
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
@@ -28,7 +28,7 @@ EvsProgress *evs_progress_new(const char *label, int64_t total)
     snprintf(p->label, sizeof(p->label), "%s", label ? label : "");
     p->total = total;
     p->active = isatty(STDERR_FILENO) && evs_log_level() >= EVS_LOG_NORMAL;
-    p->t0 = now_s();
+    p->t0 = evs_seconds();
     p->last_draw = -1;
     return p;
 }
@@ -60,7 +60,7 @@ void evs_progress_update(EvsProgress *p, int64_t done)
     p->done = done;
     if (!p->active)
         return;
-    double t = now_s();
+    double t = evs_seconds();
     if (p->last_draw >= 0 && t - p->last_draw < 0.1 && done != p->total)
         return;
     p->last_draw = t;

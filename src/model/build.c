@@ -25,13 +25,6 @@
 /* Frames tried for the first detection of a video before giving up. */
 #define MAX_DETECT_TRIES 50
 
-static double now(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return ts.tv_sec + 1e-9 * ts.tv_nsec;
-}
-
 void evs_build_opts_default(EvsBuildOpts *o)
 {
     memset(o, 0, sizeof(*o));
@@ -873,10 +866,10 @@ int evs_model_build(const char *const *videos, int nvideos, const EvsBuildOpts *
         goto end;
     if (b.o.report && (rc = evs__report_begin(&b)) < 0)
         goto end;
-    double t0 = now();
+    double t0 = evs_seconds();
     if ((rc = pass_track(&b)) < 0)
         goto end;
-    b.seconds_track = now() - t0;
+    b.seconds_track = evs_seconds() - t0;
     evs__report_arm(&b);
     for (int c = 0; c < b.nclips; c++)
         m->lost_frames += b.clips[c].lost;
@@ -885,15 +878,15 @@ int evs_model_build(const char *const *videos, int nvideos, const EvsBuildOpts *
                       m->nframes);
         goto end;
     }
-    t0 = now();
+    t0 = evs_seconds();
     if ((rc = take_bases(&b)) < 0 || (rc = pass_project(&b)) < 0)
         goto end;
-    b.seconds_project = now() - t0;
-    t0 = now();
+    b.seconds_project = evs_seconds() - t0;
+    t0 = evs_seconds();
     if ((rc = evs__aligner_join(&b)) < 0 || (rc = map_labels(&b)) < 0 ||
         (rc = label_frames(&b)) < 0)
         goto end;
-    b.seconds_align_wait = now() - t0;
+    b.seconds_align_wait = evs_seconds() - t0;
     m->nclips = b.nclips;
     m->clip_names = calloc((size_t)b.nclips, sizeof(char *));
     m->clip_frames = calloc((size_t)b.nclips, sizeof(int));

@@ -31,6 +31,11 @@
 /* From this many frames the sparse graph is cached on disk (EVS_CACHE_DIR,
  * default ~/.cache/evs; "off" disables). */
 #define EVS_SYNTH_CACHE_MIN 2000
+/* The unit-pair geodesic table (evs_geotable_new) is built when it takes at
+ * most this many bytes (2896 units), and without a cache folder only up to
+ * EVS_SYNTH_TABLE_UNCACHED units. */
+#define EVS_SYNTH_TABLE_BYTES ((size_t)64 << 20)
+#define EVS_SYNTH_TABLE_UNCACHED 600
 /* Units a phone's context pool (same neighbours) needs to be used. */
 #define EVS_SYNTH_CTX_MIN 4
 /* Labels longer than this are refused rather than rendered for hours. */
@@ -53,6 +58,8 @@ typedef struct EvsSynthParams {
     int no_selection;  /* one fixed unit per viseme class (VWS baseline) */
     int linear;        /* straight-line interpolation (ablation) */
     int no_blend;      /* binary region masks (PWB baseline) */
+    int no_table;      /* 1: Dijkstra per query, no unit-pair table (same
+                          selection; for tests and benchmarks) */
 } EvsSynthParams;
 
 /** Defaults: beta 2, auto graph, full method. @param p out. */
@@ -69,6 +76,9 @@ int evs_synth_new(EvsSynth **out, const EvsModel *model, const EvsSynthParams *p
 /** @return the geodesic graph. Its nodes are the model's kept frames minus
  *  gross outliers of the mouth appearance; see evs_synth_frame_node. */
 const EvsGeoGraph *evs_synth_graph(const EvsSynth *self);
+/** @return units in the unit-pair geodesic table (0: selection runs
+ *  Dijkstra per query; see EVS_SYNTH_TABLE_BYTES). */
+int evs_synth_table_units(const EvsSynth *self);
 /** @return the graph node of model frame @p frame, or -1 when it is left out. */
 int evs_synth_frame_node(const EvsSynth *self, int frame);
 /** Free; sets *self to NULL. */

@@ -6,9 +6,14 @@
 #include "geodesic.h"
 
 #include <math.h>
+#include <pthread.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <fcntl.h>
+#include <sys/mman.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include "evs_linalg.h"
 
@@ -766,6 +771,241 @@ void evs_geograph_free(EvsGeoGraph **self)
     free((*self)->off);
     free((*self)->adj);
     free((*self)->wt);
+    free(*self);
+    *self = NULL;
+}
+
+/* ------------------------------------------------------- distance table */
+
+/* Unit selection (II-D) asks only for geodesics between units, about three
+ * near-complete Dijkstra runs per phone. A table of all unit pairs turns
+ * those into lookups; it costs one Dijkstra per unit once, on every core,
+ * and is kept in the cache folder beside the graph. */
+#define TABLE_MAGIC "EVSGTB02"
+#define TABLE_HEADER 24 /* magic, key, m, pad: the doubles start aligned */
+
+struct EvsGeoTable {
+    int m, n;
+    int *nodes; /* m graph nodes */
+    int *row;   /* n: row of a node, or -1 */
+    double *d;  /* m x m, row i = distances from nodes[i] */
+    void *map;  /* the cache file when d lives in it (mmap), else NULL */
+    size_t map_len;
+};
+
+typedef struct TableJob {
+    const EvsGeoGraph *g;
+    EvsGeoTable *t;
+    int first, step, rc;
+    char msg[1024];
+} TableJob;
+
+static void *table_rows(void *arg)
+{
+    TableJob *j = arg;
+    const EvsGeoGraph *g = j->g;
+    EvsGeoTable *t = j->t;
+    double *dist = malloc(sizeof(double) * g->n);
+    if (!dist) {
+        j->rc = EVS_ERR_NOMEM;
+        snprintf(j->msg, sizeof(j->msg), "out of memory");
+        return NULL;
+    }
+    for (int i = j->first; i < t->m && j->rc == 0; i += j->step) {
+        /* stop once every unit is settled: the rest of the graph is not read */
+        int rc = evs_geograph_dijkstra(g, &t->nodes[i], 1, t->nodes, t->m, dist, NULL);
+        if (rc < 0) {
+            const char *e = evs_error_message();
+            snprintf(j->msg, sizeof(j->msg), "%s", e ? e : evs_strerror(rc));
+            j->rc = rc;
+            break;
+        }
+        for (int k = 0; k < t->m; k++)
+            t->d[(size_t)i * t->m + k] = dist[t->nodes[k]];
+    }
+    free(dist);
+    return NULL;
+}
+
+/* word-wise, so checking an 11 MB table costs about a millisecond */
+static uint64_t hash64(uint64_t h, const void *p, size_t n)
+{
+    const unsigned char *b = p;
+    size_t i = 0;
+    for (; i + 8 <= n; i += 8) {
+        uint64_t w;
+        memcpy(&w, b + i, 8);
+        h = (h ^ w) * 0x9e3779b97f4a7c15ull;
+        h ^= h >> 29;
+    }
+    for (; i < n; i++)
+        h = (h ^ b[i]) * 0x100000001b3ull;
+    return h;
+}
+
+static uint64_t table_key(const EvsGeoGraph *g, const int *nodes, int m)
+{
+    uint64_t h = cache_key(g);
+    int hdr[2] = {m, g->off ? 1 : 0};
+    h = fnv(h, hdr, sizeof(hdr));
+    return hash64(h, nodes, sizeof(int) * (size_t)m);
+}
+
+/* The file is mapped rather than read: populating the mapping in one call
+ * costs a fraction of the page faults a fresh 11 MB buffer takes here. */
+static int table_load(EvsGeoTable *t, const char *path, uint64_t key)
+{
+    int fd = open(path, O_RDONLY);
+    if (fd < 0)
+        return -1;
+    size_t cells = (size_t)t->m * t->m, len = TABLE_HEADER + sizeof(double) * cells + 8;
+    struct stat st;
+    void *map = MAP_FAILED;
+    if (fstat(fd, &st) == 0 && (size_t)st.st_size == len)
+        map = mmap(NULL, len, PROT_READ, MAP_PRIVATE | MAP_POPULATE, fd, 0);
+    close(fd);
+    if (map == MAP_FAILED)
+        return -1;
+    const unsigned char *b = map;
+    uint64_t k, sum;
+    int m;
+    memcpy(&k, b + 8, 8);
+    memcpy(&m, b + 16, 4);
+    memcpy(&sum, b + len - 8, 8);
+    if (memcmp(b, TABLE_MAGIC, 8) || k != key || m != t->m ||
+        hash64(key, b + TABLE_HEADER, sizeof(double) * cells) != sum) {
+        munmap(map, len);
+        return -1;
+    }
+    free(t->d);
+    t->d = (double *)(void *)(b + TABLE_HEADER);
+    t->map = map, t->map_len = len;
+    evs_verbose("synth: unit distance table from cache %s\n", path);
+    return 0;
+}
+
+static void table_save(const EvsGeoTable *t, const char *dir, const char *path, uint64_t key)
+{
+    EvsAtomic *a = NULL;
+    mkdir(dir, 0777);
+    if (evs_atomic_new(&a, path, "synth") < 0) {
+        evs_error_clear();
+        return;
+    }
+    FILE *f = fopen(evs_atomic_path(a), "wb");
+    size_t cells = (size_t)t->m * t->m;
+    uint64_t sum = hash64(key, t->d, sizeof(double) * cells);
+    int pad = 0;
+    int ok = f && fwrite(TABLE_MAGIC, 1, 8, f) == 8 && fwrite(&key, sizeof(key), 1, f) == 1 &&
+             fwrite(&t->m, sizeof(int), 1, f) == 1 && fwrite(&pad, sizeof(int), 1, f) == 1 &&
+             fwrite(t->d, sizeof(double), cells, f) == cells &&
+             fwrite(&sum, sizeof(sum), 1, f) == 1;
+    if (f && fclose(f) != 0)
+        ok = 0;
+    if (ok && evs_atomic_commit(&a) == 0)
+        evs_verbose("synth: unit distance table cached in %s\n", path);
+    else
+        evs_atomic_abort(&a);
+    evs_error_clear();
+}
+
+int evs_geotable_new(EvsGeoTable **out, const EvsGeoGraph *g, const int *nodes, int m,
+                     int threads, const char *cache_dir)
+{
+    int rc = 0;
+    EvsGeoTable *t = calloc(1, sizeof(*t));
+    *out = NULL;
+    if (!t)
+        return evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
+    t->m = m, t->n = g->n;
+    if (m <= 0 || !nodes) {
+        rc = evs_fail(EVS_ERR_INVAL, "synth", "distance table: no nodes");
+        goto end;
+    }
+    if (!(t->nodes = malloc(sizeof(int) * m)) || !(t->row = malloc(sizeof(int) * g->n))) {
+        rc = evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
+        goto end;
+    }
+    for (int i = 0; i < g->n; i++)
+        t->row[i] = -1;
+    for (int i = 0; i < m; i++) {
+        if (nodes[i] < 0 || nodes[i] >= g->n || t->row[nodes[i]] >= 0) {
+            rc = evs_fail(EVS_ERR_INVAL, "synth", "distance table: node %d repeated or out of range",
+                          nodes[i]);
+            goto end;
+        }
+        t->nodes[i] = nodes[i];
+        t->row[nodes[i]] = i;
+    }
+    uint64_t key = table_key(g, t->nodes, m);
+    char path[4096] = "";
+    if (cache_dir && *cache_dir) {
+        snprintf(path, sizeof(path), "%s/gtab-%016llx.bin", cache_dir, (unsigned long long)key);
+        if (table_load(t, path, key) == 0)
+            goto end;
+    }
+    if (!(t->d = malloc(sizeof(double) * (size_t)m * m))) {
+        rc = evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
+        goto end;
+    }
+    if (threads < 1)
+        threads = 1;
+    if (threads > 16)
+        threads = 16;
+    TableJob job[16];
+    pthread_t th[16];
+    int started = 0;
+    for (int k = 0; k < threads; k++) {
+        job[k] = (TableJob){.g = g, .t = t, .first = k, .step = threads};
+        if (k > 0 && pthread_create(&th[k], NULL, table_rows, &job[k]) == 0)
+            started |= 1 << k;
+    }
+    /* rows of a worker that could not start are done here */
+    for (int k = 0; k < threads; k++)
+        if (!(started & (1 << k)))
+            table_rows(&job[k]);
+    for (int k = 1; k < threads; k++)
+        if (started & (1 << k))
+            pthread_join(th[k], NULL);
+    for (int k = 0; k < threads; k++)
+        if (job[k].rc < 0) {
+            rc = evs_fail(job[k].rc, "synth", "%s", job[k].msg);
+            goto end;
+        }
+    if (path[0])
+        table_save(t, cache_dir, path, key);
+end:
+    if (rc < 0)
+        evs_geotable_free(&t);
+    *out = t;
+    return rc;
+}
+
+int evs_geotable_row(const EvsGeoTable *self, int node)
+{
+    return self && node >= 0 && node < self->n ? self->row[node] : -1;
+}
+
+const double *evs_geotable_dist(const EvsGeoTable *self, int row)
+{
+    return self->d + (size_t)row * self->m;
+}
+
+int evs_geotable_size(const EvsGeoTable *self)
+{
+    return self ? self->m : 0;
+}
+
+void evs_geotable_free(EvsGeoTable **self)
+{
+    if (!self || !*self)
+        return;
+    free((*self)->nodes);
+    free((*self)->row);
+    if ((*self)->map)
+        munmap((*self)->map, (*self)->map_len);
+    else
+        free((*self)->d);
     free(*self);
     *self = NULL;
 }

@@ -81,4 +81,24 @@ int evs_geograph_path(const int *pred, int n, int target, int *path);
 /** Free; sets *self to NULL. */
 void evs_geograph_free(EvsGeoGraph **self);
 
+/** Geodesic distances between all pairs of a node subset (the visual
+ *  units), for unit selection by lookup instead of Dijkstra per phone.
+ *  Row i holds D(nodes[i], nodes[k]) for every k, each from one
+ *  single-source Dijkstra, so entries equal evs_geograph_dijkstra's. */
+typedef struct EvsGeoTable EvsGeoTable;
+/** Build the m x m table (m Dijkstra runs on @p threads threads), or load
+ *  it from @p cache_dir (NULL or "": no cache) when graph and nodes match.
+ *  @param nodes m distinct graph nodes
+ *  @return 0 or a negative code. */
+int evs_geotable_new(EvsGeoTable **out, const EvsGeoGraph *g, const int *nodes, int m,
+                     int threads, const char *cache_dir);
+/** @return the table row of graph node @p node, or -1 if it has none. */
+int evs_geotable_row(const EvsGeoTable *self, int node);
+/** @return the m distances from the row's node, indexed by row (borrowed). */
+const double *evs_geotable_dist(const EvsGeoTable *self, int row);
+/** @return m, the number of nodes (0 for NULL). */
+int evs_geotable_size(const EvsGeoTable *self);
+/** Free; sets *self to NULL. */
+void evs_geotable_free(EvsGeoTable **self);
+
 #endif

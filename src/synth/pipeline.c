@@ -28,6 +28,7 @@ struct EvsSynth {
     int walk_lo, walk_hi; /* real run that drives the upper face */
     EvsRenderer *r;
     EvsSelectCache *cache;  /* lookahead distances per class */
+    EvsGeoTable *table;     /* unit-pair geodesics, or NULL (too many units) */
     int nnodes, *g2f, *f2g; /* graph node <-> model frame (outliers are no node) */
     float **coef;           /* scratch: one vector per region */
     /* Per-recording appearance (docs/SYNTHESIS.md): off[r] is rank x nclips,
@@ -68,6 +69,11 @@ const EvsGeoGraph *evs_synth_graph(const EvsSynth *self)
 {
     return self->g;
 }
+int evs_synth_table_units(const EvsSynth *self)
+{
+    return evs_geotable_size(self->table);
+}
+
 EvsRenderer *evs_synth_renderer(EvsSynth *self)
 {
     return self->r;
@@ -82,6 +88,7 @@ void evs_synth_free(EvsSynth **self)
     evs_phoneset_free(&s->ps);
     evs_renderer_free(&s->r);
     evs_select_cache_free(&s->cache);
+    evs_geotable_free(&s->table);
     free(s->g2f);
     free(s->f2g);
     free(s->cand_off);
@@ -284,6 +291,38 @@ int evs_synth_frame_node(const EvsSynth *self, int frame)
     return frame >= 0 && frame < self->m->nframes ? self->f2g[frame] : -1;
 }
 
+/* The unit-pair table (evs_geotable_new) when it fits EVS_SYNTH_TABLE_BYTES.
+ * Without a cache folder it is rebuilt every run, which pays only for small
+ * models: a sentence needs about 2 Dijkstra runs per phone, the table one
+ * per unit. */
+static int unit_table(EvsSynth *s, const char *cache_dir)
+{
+    int nu = s->cand_off[s->m->nvisemes], m = 0, rc;
+    int *nodes = malloc(sizeof(int) * (size_t)(nu + 1));
+    unsigned char *seen = calloc((size_t)s->nnodes, 1);
+    if (!nodes || !seen) {
+        free(nodes);
+        free(seen);
+        return evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
+    }
+    for (int k = 0; k < nu; k++)
+        if (!seen[s->cand[k]])
+            seen[s->cand[k]] = 1, nodes[m++] = s->cand[k];
+    free(seen);
+    if ((size_t)m * m * sizeof(double) > EVS_SYNTH_TABLE_BYTES ||
+        (!cache_dir[0] && m > EVS_SYNTH_TABLE_UNCACHED)) {
+        free(nodes);
+        return 0;
+    }
+    long ncpu = sysconf(_SC_NPROCESSORS_ONLN);
+    rc = evs_geotable_new(&s->table, s->g, nodes, m, ncpu > 0 ? (int)ncpu : 1, cache_dir);
+    free(nodes);
+    if (rc < 0)
+        return rc;
+    evs_select_cache_set_table(s->cache, s->table);
+    return 0;
+}
+
 int evs_synth_new(EvsSynth **out, const EvsModel *m, const EvsSynthParams *p)
 {
     int rc = 0, n = m->nframes;
@@ -433,6 +472,8 @@ int evs_synth_new(EvsSynth **out, const EvsModel *m, const EvsSynthParams *p)
         goto end;
     if ((rc = evs_select_fixed(s->g, s->cand_off, s->cand, m->nvisemes, s->fixed)) < 0 ||
         (rc = evs_select_cache_new(&s->cache, 0)) < 0)
+        goto end;
+    if (!s->p.no_selection && !s->p.no_table && (rc = unit_table(s, cache_dir)) < 0)
         goto end;
     EvsRenderOpts ro = {.no_blend = s->p.no_blend};
     if ((rc = evs_renderer_new(&s->r, m, &ro)) < 0)
@@ -1015,8 +1056,10 @@ int evs_synth_run(const EvsSynthOpts *o)
         return evs_fail(EVS_ERR_USAGE, "synth", "no output: give -o OUT.mp4 or --frames DIR");
     if (!o->labels && !o->phones)
         return evs_fail(EVS_ERR_USAGE, "synth", "no labels");
+    double t_start = evs_seconds(), t_load, t_setup, t_plan;
     if ((rc = evs_model_load(o->model, &m)) < 0)
         goto end;
+    t_load = evs_seconds();
     if (o->labels) {
         if ((rc = evs_labels_load(o->labels, NULL, &lab)) < 0)
             goto end;
@@ -1084,10 +1127,15 @@ int evs_synth_run(const EvsSynthOpts *o)
     const float *speech = pcm ? pcm : o->pcm;
     int64_t nspeech = pcm ? npcm : o->pcm_samples;
 
+    t_setup = evs_seconds();
     if ((rc = evs_synth_new(&s, m, &o->params)) < 0)
         goto end;
+    t_plan = evs_seconds();
+    evs_verbose("synth: model load %.3f s, labels and audio %.3f s, set-up %.3f s\n",
+                t_load - t_start, t_setup - t_load, t_plan - t_setup);
     if ((rc = evs_synth_plan_new(s, phones, o->alpha, fps, nframes, &plan)) < 0)
         goto end;
+    t_plan = evs_seconds() - t_plan;
     nframes = plan->nframes;
     if (o->onto && (rc = onto_appearance(s, plan, o->onto)) < 0)
         goto end;
@@ -1179,6 +1227,7 @@ int evs_synth_run(const EvsSynthOpts *o)
         goto end;
     if (o->frames_dir && (rc = framedir_commit(&fd, nframes)) < 0)
         goto end;
+    evs_verbose("synth: plan %.3f s; whole run %.3f s\n", t_plan, evs_seconds() - t_start);
     evs_info("synth: %d frames at %g fps (%.3f s), %d phones, alpha %g%s%s\n", nframes, fps,
              nframes / fps, plan->nphones, o->alpha, o->output ? " -> " : "",
              o->output ? o->output : "");

@@ -25,6 +25,7 @@ static int cmp_ranked(const void *a, const void *b)
 }
 
 struct EvsSelectCache {
+    const EvsGeoTable *table; /* unit-pair distances, or NULL */
     int nclasses;
     double **dist; /* per class: n distances, or NULL until used twice */
     int *uses;     /* per class: lookahead queries so far */
@@ -75,6 +76,20 @@ int evs_select_cache_grow(EvsSelectCache *self, int nclasses)
     return 0;
 }
 
+void evs_select_cache_set_table(EvsSelectCache *self, const EvsGeoTable *table)
+{
+    self->table = table;
+}
+
+/* 1 when every node has a row in the table */
+static int in_table(const EvsGeoTable *t, const int *nodes, int m)
+{
+    for (int j = 0; j < m; j++)
+        if (evs_geotable_row(t, nodes[j]) < 0)
+            return 0;
+    return 1;
+}
+
 void evs_select_cache_clear(EvsSelectCache *self)
 {
     for (int k = 0; k < self->nclasses; k++) {
@@ -95,8 +110,10 @@ int evs_select_units_cached(const EvsGeoGraph *g, const int *cls, int nphones, c
                             int *chosen, double *cost)
 {
     int rc = 0, n = evs_geograph_nodes(g), maxc = 0;
-    double *dprev = NULL, *dnext = NULL;
+    double *dprev = NULL, *dnext = NULL, *vp = NULL, *vn = NULL;
+    const double **rows = NULL;
     Ranked *rk = NULL;
+    const EvsGeoTable *T = cache ? cache->table : NULL;
     if (!(alpha >= 0.0 && alpha <= 1.0))
         return evs_fail(EVS_ERR_RANGE, "synth", "alpha %g is outside [0, 1]", alpha);
     for (int i = 0; i < nphones; i++) {
@@ -113,46 +130,78 @@ int evs_select_units_cached(const EvsGeoGraph *g, const int *cls, int nphones, c
     dprev = malloc(sizeof(double) * n);
     dnext = malloc(sizeof(double) * n);
     rk = malloc(sizeof(Ranked) * (size_t)(maxc + 1));
-    if (!dprev || !dnext || !rk) {
+    vp = malloc(sizeof(double) * (size_t)(maxc + 1));
+    vn = malloc(sizeof(double) * (size_t)(maxc + 1));
+    rows = malloc(sizeof(*rows) * (size_t)(maxc + 1));
+    if (!dprev || !dnext || !rk || !vp || !vn || !rows) {
         rc = evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
         goto end;
     }
     for (int i = 0; i < nphones; i++) {
         const int *ci = cand + cand_off[cls[i]];
         int mi = cand_off[cls[i] + 1] - cand_off[cls[i]];
-        if (i > 0 && (rc = evs_geograph_dijkstra(g, &chosen[i - 1], 1, ci, mi, dprev, NULL)) < 0)
-            goto end;
-        const double *next = dnext;
-        if (i + 1 < nphones) {
-            int k = cls[i + 1];
-            const int *cn = cand + cand_off[k];
-            int mn = cand_off[k + 1] - cand_off[k];
-            /* a set queried once (a rare phone context) only needs the
-             * distances to this phone's candidates, which stops early; one
-             * queried again gets all its distances kept */
-            if (cache && cache->nclasses == nclasses && (cache->dist[k] || cache->uses[k]++ > 0)) {
-                if (!cache->dist[k]) {
-                    if (!(cache->dist[k] = malloc(sizeof(double) * n))) {
-                        rc = evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
-                        goto end;
-                    }
-                    if ((rc = evs_geograph_dijkstra(g, cn, mn, NULL, 0, cache->dist[k], NULL)) <
-                        0) {
-                        free(cache->dist[k]);
-                        cache->dist[k] = NULL;
-                        goto end;
-                    }
+        const int *cn = NULL;
+        int mn = 0;
+        if (i + 1 < nphones)
+            cn = cand + cand_off[cls[i + 1]], mn = cand_off[cls[i + 1] + 1] - cand_off[cls[i + 1]];
+        /* vp[j] = D(c_{i-1}, c_j), vn[j] = min over c_{i+1} of D(c_j, c_{i+1}) */
+        if (T && in_table(T, ci, mi) && (i == 0 || evs_geotable_row(T, chosen[i - 1]) >= 0) &&
+            in_table(T, cn, mn)) {
+            const double *dp =
+                i > 0 ? evs_geotable_dist(T, evs_geotable_row(T, chosen[i - 1])) : NULL;
+            for (int k = 0; k < mn; k++)
+                rows[k] = evs_geotable_dist(T, evs_geotable_row(T, cn[k]));
+            for (int j = 0; j < mi; j++) {
+                int cj = evs_geotable_row(T, ci[j]);
+                vp[j] = dp ? dp[cj] : 0.0;
+                double best = mn > 0 ? INFINITY : 0.0;
+                /* from each c_{i+1}, as the multi-source run would sum it */
+                for (int k = 0; k < mn; k++) {
+                    double d = rows[k][cj];
+                    if (d < best)
+                        best = d;
                 }
-                next = cache->dist[k];
-            } else if ((rc = evs_geograph_dijkstra(g, cn, mn, ci, mi, dnext, NULL)) < 0) {
+                vn[j] = best;
+            }
+        } else {
+            if (i > 0 &&
+                (rc = evs_geograph_dijkstra(g, &chosen[i - 1], 1, ci, mi, dprev, NULL)) < 0)
                 goto end;
+            const double *next = dnext;
+            if (i + 1 < nphones) {
+                int k = cls[i + 1];
+                /* a set queried once (a rare phone context) only needs the
+                 * distances to this phone's candidates, which stops early; one
+                 * queried again gets all its distances kept */
+                if (cache && cache->nclasses == nclasses &&
+                    (cache->dist[k] || cache->uses[k]++ > 0)) {
+                    if (!cache->dist[k]) {
+                        if (!(cache->dist[k] = malloc(sizeof(double) * n))) {
+                            rc = evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
+                            goto end;
+                        }
+                        if ((rc = evs_geograph_dijkstra(g, cn, mn, NULL, 0, cache->dist[k],
+                                                        NULL)) < 0) {
+                            free(cache->dist[k]);
+                            cache->dist[k] = NULL;
+                            goto end;
+                        }
+                    }
+                    next = cache->dist[k];
+                } else if ((rc = evs_geograph_dijkstra(g, cn, mn, ci, mi, dnext, NULL)) < 0) {
+                    goto end;
+                }
+            }
+            for (int j = 0; j < mi; j++) {
+                vp[j] = i > 0 ? dprev[ci[j]] : 0.0;
+                vn[j] = i + 1 < nphones ? next[ci[j]] : 0.0;
             }
         }
         int m = 0;
         for (int j = 0; j < mi; j++) {
             if (i > 0 && ci[j] == chosen[i - 1] && mi > 1)
                 continue;
-            double e = (i > 0 ? dprev[ci[j]] : 0.0) + (i + 1 < nphones ? next[ci[j]] : 0.0);
+            double e = vp[j] + vn[j];
             rk[m++] = (Ranked){e, ci[j]};
         }
         qsort(rk, (size_t)m, sizeof(Ranked), cmp_ranked);
@@ -164,6 +213,9 @@ int evs_select_units_cached(const EvsGeoGraph *g, const int *cls, int nphones, c
 end:
     free(dprev);
     free(dnext);
+    free(vp);
+    free(vn);
+    free(rows);
     free(rk);
     return rc;
 }

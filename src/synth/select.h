@@ -45,6 +45,10 @@ void evs_select_cache_free(EvsSelectCache **self);
 int evs_select_cache_grow(EvsSelectCache *self, int nclasses);
 /** Forget every distance (to bound memory); the class count is kept. */
 void evs_select_cache_clear(EvsSelectCache *self);
+/** Answer queries whose nodes all have rows in @p table by lookup (the
+ *  same distances as Dijkstra, see evs_geotable_new); NULL: Dijkstra only.
+ *  The table is borrowed and must outlive the cache's use. */
+void evs_select_cache_set_table(EvsSelectCache *self, const EvsGeoTable *table);
 /** evs_select_units with a cache (may be NULL), same arguments otherwise.
  *  @return 0 or a negative code. */
 int evs_select_units_cached(const EvsGeoGraph *g, const int *cls, int nphones, const int *cand_off,
