@@ -10,7 +10,7 @@
 
 struct EvsRenderAhead {
     EvsSynth *s;
-    const EvsSynthPlan *plan;
+    EvsSynthPlan *plan; /* planned here, just ahead of rendering */
     EvsImage *canon, *frame[2];
     pthread_mutex_t mu;
     pthread_cond_t cv;
@@ -32,7 +32,11 @@ static void *ahead_main(void *arg)
         pthread_mutex_unlock(&a->mu);
         if (stop)
             break;
-        int rc = evs_synth_render(a->s, a->plan, f, a->canon);
+        int rc = 0;
+        if (f >= a->plan->ready)
+            rc = evs_synth_plan_advance(a->s, a->plan, f);
+        if (rc >= 0)
+            rc = evs_synth_render(a->s, a->plan, f, a->canon);
         if (rc >= 0)
             rc = evs_renderer_frame(r, a->canon, a->frame[f % 2]);
         pthread_mutex_lock(&a->mu);
@@ -73,7 +77,7 @@ void evs__ahead_free(EvsRenderAhead **self)
 }
 
 int evs__ahead_new(EvsRenderAhead **out, EvsSynth *synth, const EvsModel *m,
-                   const EvsSynthPlan *plan)
+                   EvsSynthPlan *plan)
 {
     int rc;
     EvsRenderAhead *a = calloc(1, sizeof(*a));

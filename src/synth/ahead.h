@@ -20,9 +20,11 @@
 typedef struct EvsRenderAhead EvsRenderAhead;
 
 /** Start rendering the full frames of @p plan for @p model (all borrowed;
- *  the caller must not use @p synth until evs__ahead_free). @return 0 or < 0. */
+ *  the caller must not use @p synth or @p plan until evs__ahead_free). A
+ *  plan from evs_synth_plan_start is planned on the render thread, each
+ *  phone just before its frames. @return 0 or < 0. */
 int evs__ahead_new(EvsRenderAhead **out, EvsSynth *synth, const EvsModel *model,
-                   const EvsSynthPlan *plan);
+                   EvsSynthPlan *plan);
 /** Wait for frame @p f (frames in order, each released before f + 2 is
  *  asked for). @return 0, or the render thread's error, its message
  *  recorded in this thread. */

@@ -84,6 +84,8 @@ int evs_synth_frame_node(const EvsSynth *self, int frame);
 /** Free; sets *self to NULL. */
 void evs_synth_free(EvsSynth **self);
 
+typedef struct EvsPlanStream EvsPlanStream;
+
 /** What to show in every output frame, before any pixel is drawn. */
 typedef struct EvsSynthPlan {
     int nframes; /* exactly lround(duration * fps) unless given */
@@ -98,6 +100,9 @@ typedef struct EvsSynthPlan {
     float *mouth; /* mouth_rank x nframes mouth coefficients, as rendered */
     float **app;  /* app[r]: appearance offset added to region r (rank floats);
                      by default that of the model's source-frame recording */
+    int ready;    /* leading frames planned: traj, mouth and the units of their
+                     phones are final (nframes once planned) */
+    EvsPlanStream *stream; /* private: the rest of the planning, or NULL */
 } EvsSynthPlan;
 
 /** Select units and interpolate for phone-level @p phones (validated, in
@@ -109,6 +114,18 @@ typedef struct EvsSynthPlan {
  *          class with a warning, or fails when none has units). */
 int evs_synth_plan_new(EvsSynth *self, const EvsLabels *phones, double alpha, double fps,
                        int nframes, EvsSynthPlan **out);
+/** The same plan made as it is rendered: checks and maps the labels and
+ *  returns with no frame planned (ready = 0); evs_synth_plan_advance then
+ *  selects units phone by phone (each needs only the next phone's class)
+ *  and extends the trajectory. Frames, units and coefficients come out
+ *  exactly as evs_synth_plan_new's. Starting another plan on the same
+ *  synthesiser first completes this one (they share its candidate pools).
+ *  @return 0 or a negative code, as evs_synth_plan_new. */
+int evs_synth_plan_start(EvsSynth *self, const EvsLabels *phones, double alpha, double fps,
+                         int nframes, EvsSynthPlan **out);
+/** Plan until frame @p frame is ready (or the plan is complete).
+ *  @return 0 or a negative code; after a failure nothing more is planned. */
+int evs_synth_plan_advance(EvsSynth *self, EvsSynthPlan *plan, int frame);
 void evs_synth_plan_free(EvsSynthPlan **self);
 /** Render a plan in the appearance (lighting, colour) of another recording
  *  of the person, e.g. the video being dubbed (--onto) or a held-out clip.

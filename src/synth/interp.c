@@ -58,97 +58,146 @@ typedef struct Piece {
     double *arc;      /* join: cumulative Euclidean length */
 } Piece;
 
-int evs_interp_trajectory(const EvsGeoGraph *g, const double *start, const double *end,
-                          const int *unit, int nphones, const EvsInterpOpts *o, EvsTrajPoint *traj)
+struct EvsInterp {
+    const EvsGeoGraph *g;
+    const double *start, *end;
+    int nphones, pushed; /* units known so far */
+    EvsInterpOpts o;
+    EvsTrajPoint *traj;
+    Piece *pc; /* 2 nphones - 1 pieces: dwell, join, dwell, ... */
+    double fc, tau, tlast;
+    double *dist;
+    int *pred;
+    int p, f; /* piece of, and next frame to fill */
+};
+
+void evs_interp_free(EvsInterp **self)
 {
-    int rc = 0, n = evs_geograph_nodes(g);
-    Piece *pc = NULL;
-    double *dist = NULL;
-    int *pred = NULL, npc = 0;
+    if (!self || !*self)
+        return;
+    EvsInterp *ip = *self;
+    if (ip->pc)
+        for (int i = 0; i < 2 * ip->nphones; i++) {
+            free(ip->pc[i].path);
+            free(ip->pc[i].arc);
+        }
+    free(ip->pc);
+    free(ip->dist);
+    free(ip->pred);
+    free(ip);
+    *self = NULL;
+}
+
+int evs_interp_new(EvsInterp **out, const EvsGeoGraph *g, const double *start, const double *end,
+                   int nphones, const EvsInterpOpts *o, EvsTrajPoint *traj)
+{
+    int n = evs_geograph_nodes(g);
+    *out = NULL;
     if (nphones <= 0 || !o || o->fps <= 0 || o->corpus_fps <= 0 || o->nframes < 0)
         return evs_fail(EVS_ERR_INVAL, "synth", "interpolation: bad options");
     for (int i = 0; i < nphones; i++)
-        if (unit[i] < 0 || unit[i] >= n || !(end[i] > start[i]) ||
-            (i > 0 && start[i] < end[i - 1] - 1e-9))
+        if (!(end[i] > start[i]) || (i > 0 && start[i] < end[i - 1] - 1e-9))
             return evs_fail(EVS_ERR_INVAL, "synth", "interpolation: bad phone %d", i);
-    double fc = o->corpus_fps, tau = o->transition > 0 ? o->transition : 1.0 / fc;
-    double tlast = o->nframes > 0 ? (o->nframes - 1) / o->fps : 0;
-    pc = calloc((size_t)2 * nphones, sizeof(Piece));
-    dist = malloc(sizeof(double) * n);
-    pred = malloc(sizeof(int) * n);
-    if (!pc || !dist || !pred) {
-        rc = evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
-        goto end;
+    EvsInterp *ip = calloc(1, sizeof(*ip));
+    if (!ip)
+        return evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
+    ip->g = g, ip->start = start, ip->end = end, ip->nphones = nphones, ip->o = *o;
+    ip->traj = traj;
+    ip->fc = o->corpus_fps;
+    ip->tau = o->transition > 0 ? o->transition : 1.0 / ip->fc;
+    ip->tlast = o->nframes > 0 ? (o->nframes - 1) / o->fps : 0;
+    ip->pc = calloc((size_t)2 * nphones, sizeof(Piece));
+    ip->dist = malloc(sizeof(double) * n);
+    ip->pred = malloc(sizeof(int) * n);
+    if (!ip->pc || !ip->dist || !ip->pred) {
+        evs_interp_free(&ip);
+        return evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
     }
+    *out = ip;
+    return 0;
+}
 
-    /* dwells: integer frame offsets on each side, so that joins start and
-     * end exactly on real frames */
-    for (int i = 0; i < nphones; i++) {
-        Piece *d = &pc[2 * i];
-        int u = unit[i], lo = u, hi = u;
-        if (o->run_lo && o->run_hi) {
-            lo = o->run_lo[u], hi = o->run_hi[u];
-            if ((i == 0 || i == nphones - 1) && hi - lo < 2 && o->edge_lo && o->edge_hi)
-                lo = o->edge_lo[u], hi = o->edge_hi[u];
-        }
-        double c = 0.5 * (start[i] + end[i]);
-        int want = (int)floor(fmax(0.0, 0.5 * (end[i] - start[i]) - tau) * fc + 1e-9);
-        /* inner sides stay inside the run, so joins start and end on the
-         * exact frames u - left and u + right; only the outer sides of the
-         * first and last phone (leading/trailing silence) may bounce */
-        int left = want < u - lo ? want : u - lo, right = want < hi - u ? want : hi - u;
-        if (i == 0 && c > 0)
-            left = (int)ceil(c * fc - 1e-9);
-        if (i == nphones - 1 && tlast > c)
-            right = (int)ceil((tlast - c) * fc - 1e-9);
-        d->lo = lo, d->hi = hi, d->unit = u, d->centre = c;
-        d->left = left, d->right = right;
-        d->t0 = c - left / fc;
-        d->t1 = c + right / fc;
+/* The dwell of phone i around unit u: integer frame offsets on each side, so
+ * that joins start and end exactly on real frames. */
+static void make_dwell(EvsInterp *ip, int i, int u)
+{
+    const EvsInterpOpts *o = &ip->o;
+    Piece *d = &ip->pc[2 * i];
+    double fc = ip->fc;
+    int lo = u, hi = u, nphones = ip->nphones;
+    if (o->run_lo && o->run_hi) {
+        lo = o->run_lo[u], hi = o->run_hi[u];
+        if ((i == 0 || i == nphones - 1) && hi - lo < 2 && o->edge_lo && o->edge_hi)
+            lo = o->edge_lo[u], hi = o->edge_hi[u];
     }
-    /* joins between the end of one dwell and the start of the next */
-    for (int i = 0; i + 1 < nphones; i++) {
-        Piece *a = &pc[2 * i], *b = &pc[2 * i + 2], *j = &pc[2 * i + 1];
-        int na = a->unit + a->right, nb = b->unit - b->left;
-        j->t0 = a->t1;
-        j->t1 = b->t0;
-        if (o->linear || na == nb) {
-            j->len = na == nb ? 1 : 2;
-            j->path = malloc(sizeof(int) * 2);
-            if (j->path)
-                j->path[0] = na, j->path[1] = nb;
-        } else {
-            if ((rc = evs_geograph_dijkstra(g, &na, 1, &nb, 1, dist, pred)) < 0)
-                goto end;
-            if (!isfinite(dist[nb])) {
-                rc = evs_fail(EVS_ERR_INVAL, "synth", "no path between frames %d and %d", na, nb);
-                goto end;
-            }
-            j->len = evs_geograph_path(pred, n, nb, NULL);
-            if ((j->path = malloc(sizeof(int) * j->len)))
-                evs_geograph_path(pred, n, nb, j->path);
-        }
-        j->arc = malloc(sizeof(double) * j->len);
-        if (!j->path || !j->arc) {
-            rc = evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
-            goto end;
-        }
-        j->arc[0] = 0;
-        for (int k = 1; k < j->len; k++)
-            j->arc[k] = j->arc[k - 1] + evs_geograph_euclid(g, j->path[k - 1], j->path[k]);
-    }
-    npc = 2 * nphones - 1;
+    double c = 0.5 * (ip->start[i] + ip->end[i]);
+    int want = (int)floor(fmax(0.0, 0.5 * (ip->end[i] - ip->start[i]) - ip->tau) * fc + 1e-9);
+    /* inner sides stay inside the run, so joins start and end on the exact
+     * frames u - left and u + right; only the outer sides of the first and
+     * last phone (leading/trailing silence) may bounce */
+    int left = want < u - lo ? want : u - lo, right = want < hi - u ? want : hi - u;
+    if (i == 0 && c > 0)
+        left = (int)ceil(c * fc - 1e-9);
+    if (i == nphones - 1 && ip->tlast > c)
+        right = (int)ceil((ip->tlast - c) * fc - 1e-9);
+    d->lo = lo, d->hi = hi, d->unit = u, d->centre = c;
+    d->left = left, d->right = right;
+    d->t0 = c - left / fc;
+    d->t1 = c + right / fc;
+}
 
-    /* frames to pieces: a frame on a boundary belongs to the earlier piece */
-    int p = 0, f = 0;
-    double step = fc / o->fps;
-    while (f < o->nframes) {
-        while (p + 1 < npc && f / o->fps > pc[p].t1 + 1e-9)
-            p++;
+/* The join from the end of dwell i to the start of dwell i + 1. */
+static int make_join(EvsInterp *ip, int i)
+{
+    const EvsGeoGraph *g = ip->g;
+    int n = evs_geograph_nodes(g), rc;
+    Piece *a = &ip->pc[2 * i], *b = &ip->pc[2 * i + 2], *j = &ip->pc[2 * i + 1];
+    int na = a->unit + a->right, nb = b->unit - b->left;
+    j->t0 = a->t1;
+    j->t1 = b->t0;
+    if (ip->o.linear || na == nb) {
+        j->len = na == nb ? 1 : 2;
+        j->path = malloc(sizeof(int) * 2);
+        if (j->path)
+            j->path[0] = na, j->path[1] = nb;
+    } else {
+        if ((rc = evs_geograph_dijkstra(g, &na, 1, &nb, 1, ip->dist, ip->pred)) < 0)
+            return rc;
+        if (!isfinite(ip->dist[nb]))
+            return evs_fail(EVS_ERR_INVAL, "synth", "no path between frames %d and %d", na, nb);
+        j->len = evs_geograph_path(ip->pred, n, nb, NULL);
+        if ((j->path = malloc(sizeof(int) * j->len)))
+            evs_geograph_path(ip->pred, n, nb, j->path);
+    }
+    j->arc = malloc(sizeof(double) * j->len);
+    if (!j->path || !j->arc)
+        return evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
+    j->arc[0] = 0;
+    for (int k = 1; k < j->len; k++)
+        j->arc[k] = j->arc[k - 1] + evs_geograph_euclid(g, j->path[k - 1], j->path[k]);
+    return 0;
+}
+
+/* Fill frames while their piece is known: a frame on a boundary belongs to
+ * the earlier piece, so frames up to the end of the newest dwell are final. */
+static int fill_frames(EvsInterp *ip)
+{
+    const EvsInterpOpts *o = &ip->o;
+    EvsTrajPoint *traj = ip->traj;
+    int npc = 2 * ip->nphones - 1, avail = 2 * ip->pushed - 1;
+    double fc = ip->fc, step = fc / o->fps;
+    while (ip->f < o->nframes) {
+        int f = ip->f;
+        while (ip->p + 1 < npc && f / o->fps > ip->pc[ip->p].t1 + 1e-9) {
+            if (ip->p + 1 >= avail)
+                return 0; /* frame f lies in a join not known yet */
+            ip->p++;
+        }
+        int p = ip->p;
         int fb = f;
-        while (fb + 1 < o->nframes && (p + 1 == npc || (fb + 1) / o->fps <= pc[p].t1 + 1e-9))
+        while (fb + 1 < o->nframes && (p + 1 == npc || (fb + 1) / o->fps <= ip->pc[p].t1 + 1e-9))
             fb++;
-        Piece *q = &pc[p];
+        Piece *q = &ip->pc[p];
         if (p % 2 == 0) {
             /* outward from the unit at the phone centre, both ways */
             int fcn = (int)ceil(q->centre * o->fps - 1e-9);
@@ -159,10 +208,8 @@ int evs_interp_trajectory(const EvsGeoGraph *g, const double *start, const doubl
                 bounce_walk(q->lo, q->hi, q0, step, fb - fcn + 1, traj + fcn);
             if (fcn > f) {
                 EvsTrajPoint *rev = malloc(sizeof(EvsTrajPoint) * (size_t)(fcn - f));
-                if (!rev) {
-                    rc = evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
-                    goto end;
-                }
+                if (!rev)
+                    return evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
                 double q1 = q->unit - q->lo + ((fcn - 1) / o->fps - q->centre) * fc;
                 bounce_walk(q->lo, q->hi, q1, -step, fcn - f, rev);
                 for (int k = 0; k < fcn - f; k++)
@@ -187,18 +234,37 @@ int evs_interp_trajectory(const EvsGeoGraph *g, const double *start, const doubl
                 }
             }
         }
-        f = fb + 1;
+        ip->f = fb + 1;
     }
-end:
-    if (pc)
-        for (int i = 0; i < 2 * nphones; i++) {
-            free(pc[i].path);
-            free(pc[i].arc);
-        }
-    free(pc);
-    free(dist);
-    free(pred);
-    return rc;
+    return 0;
+}
+
+int evs_interp_push(EvsInterp *self, int unit)
+{
+    EvsInterp *ip = self;
+    int i = ip->pushed, rc;
+    if (i >= ip->nphones)
+        return evs_fail(EVS_ERR_INVAL, "synth", "interpolation: all %d units are in", ip->nphones);
+    if (unit < 0 || unit >= evs_geograph_nodes(ip->g))
+        return evs_fail(EVS_ERR_INVAL, "synth", "interpolation: bad unit for phone %d", i);
+    make_dwell(ip, i, unit);
+    if (i > 0 && (rc = make_join(ip, i - 1)) < 0)
+        return rc;
+    ip->pushed = i + 1;
+    if ((rc = fill_frames(ip)) < 0)
+        return rc;
+    return ip->f;
+}
+
+int evs_interp_trajectory(const EvsGeoGraph *g, const double *start, const double *end,
+                          const int *unit, int nphones, const EvsInterpOpts *o, EvsTrajPoint *traj)
+{
+    EvsInterp *ip = NULL;
+    int rc = evs_interp_new(&ip, g, start, end, nphones, o, traj);
+    for (int i = 0; rc >= 0 && i < nphones; i++)
+        rc = evs_interp_push(ip, unit[i]);
+    evs_interp_free(&ip);
+    return rc < 0 ? rc : 0;
 }
 
 int evs_interp_walk(int lo, int hi, double fps, double corpus_fps, int nframes, EvsTrajPoint *traj)

@@ -51,6 +51,20 @@ typedef struct EvsInterpOpts {
 int evs_interp_trajectory(const EvsGeoGraph *g, const double *start, const double *end,
                           const int *unit, int nphones, const EvsInterpOpts *o, EvsTrajPoint *traj);
 
+/** The same trajectory built as units arrive (rendering may start before
+ *  the sentence is planned): after unit i, every frame up to the end of
+ *  phone i's dwell is final. Arrays and @p traj are borrowed. */
+typedef struct EvsInterp EvsInterp;
+/** @return 0 or a negative code (EVS_ERR_INVAL for bad times or options). */
+int evs_interp_new(EvsInterp **out, const EvsGeoGraph *g, const double *start, const double *end,
+                   int nphones, const EvsInterpOpts *o, EvsTrajPoint *traj);
+/** Add the next phone's unit (a graph node).
+ *  @return the number of leading frames of traj that are final (all of
+ *          them after the last unit), or a negative code. */
+int evs_interp_push(EvsInterp *self, int unit);
+/** Free; sets *self to NULL. */
+void evs_interp_free(EvsInterp **self);
+
 /** A real-motion walk for regions not driven by visemes (eyes, brows, rest
  *  of the face): the run [lo, hi] of consecutive frames played at the
  *  recorded speed from @p lo, ping-pong at its ends, so blinks stay real.

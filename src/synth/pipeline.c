@@ -6,6 +6,7 @@
 #include "evs_synth.h"
 
 #include <dirent.h>
+#include <limits.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -29,6 +30,7 @@ struct EvsSynth {
     EvsRenderer *r;
     EvsSelectCache *cache;  /* lookahead distances per class */
     EvsGeoTable *table;     /* unit-pair geodesics, or NULL (too many units) */
+    EvsSynthPlan *streaming; /* a plan still being planned: it borrows the pools */
     int nnodes, *g2f, *f2g; /* graph node <-> model frame (outliers are no node) */
     float **coef;           /* scratch: one vector per region */
     /* Per-recording appearance (docs/SYNTHESIS.md): off[r] is rank x nclips,
@@ -553,11 +555,35 @@ static int class_with_units(const EvsSynth *s, int v, const char *sym, int line,
                     src, line, m->viseme_names[start], sym);
 }
 
+/* What a plan still being planned holds (evs_synth_plan_start). */
+struct EvsPlanStream {
+    EvsSynth *owner;
+    EvsSelector *sel; /* NULL with no_selection */
+    EvsInterp *ip;
+    int *pool;   /* candidate pool per phone */
+    int next;    /* phones whose unit is chosen */
+};
+
+static void stream_free(EvsSynthPlan *p)
+{
+    EvsPlanStream *st = p->stream;
+    if (!st)
+        return;
+    if (st->owner->streaming == p)
+        st->owner->streaming = NULL;
+    evs_selector_free(&st->sel);
+    evs_interp_free(&st->ip);
+    free(st->pool);
+    free(st);
+    p->stream = NULL;
+}
+
 void evs_synth_plan_free(EvsSynthPlan **self)
 {
     if (!self || !*self)
         return;
     EvsSynthPlan *p = *self;
+    stream_free(p);
     free(p->start);
     free(p->end);
     free(p->cls);
@@ -664,11 +690,12 @@ static int choose_pools(EvsSynth *s, const EvsLabels *phones, const int *cls, in
     return 0;
 }
 
-/* the plan's mouth coefficients as rendered: trajectory plus appearance */
-static void plan_mouth(const EvsSynth *self, EvsSynthPlan *p)
+/* the plan's mouth coefficients as rendered: trajectory plus appearance,
+ * for frames [f0, f1) */
+static void plan_mouth(const EvsSynth *self, EvsSynthPlan *p, int f0, int f1)
 {
     int mo = self->m->mouth, K = p->mouth_rank;
-    for (int f = 0; f < p->nframes; f++) {
+    for (int f = f0; f < f1; f++) {
         float *c = p->mouth + (size_t)f * K;
         evs_traj_eval(&p->traj[mo][f], self->xn[mo], K, c);
         for (int k = 0; k < K; k++)
@@ -695,7 +722,7 @@ int evs_synth_plan_set_appearance(const EvsSynth *self, EvsSynthPlan *plan, int 
     if (rc < 0)
         return rc;
     if (r == self->m->mouth)
-        plan_mouth(self, plan);
+        plan_mouth(self, plan, 0, plan->ready);
     return 0;
 }
 
@@ -704,8 +731,58 @@ const float *evs_synth_coeffs(const EvsSynth *self, int r)
     return r >= 0 && r < self->m->nregions ? self->xn[r] : NULL;
 }
 
+int evs_synth_plan_advance(EvsSynth *self, EvsSynthPlan *plan, int frame)
+{
+    const EvsModel *m = self->m;
+    EvsPlanStream *st = plan->stream;
+    int rc = 0, mo = m->mouth;
+    while (st && plan->ready <= frame) {
+        int i = st->next, node;
+        if (st->sel) {
+            if ((rc = evs_selector_next(st->sel, &node, NULL)) < 0)
+                break;
+        } else {
+            node = self->fixed[plan->cls[i]];
+        }
+        int ready = evs_interp_push(st->ip, node);
+        if ((rc = ready) < 0)
+            break;
+        plan->unit[i] = self->g2f[node];
+        st->next = i + 1;
+        /* graph nodes back to model frames */
+        for (int f = plan->ready; f < ready; f++) {
+            EvsTrajPoint *t = &plan->traj[mo][f];
+            t->a = self->g2f[t->a], t->b = self->g2f[t->b];
+        }
+        plan_mouth(self, plan, plan->ready, ready);
+        plan->ready = ready;
+        if (st->next == plan->nphones) {
+            if (ready != plan->nframes)
+                rc = evs_fail(EVS_ERR_INVAL, "synth", "plan ended at frame %d of %d", ready,
+                              plan->nframes);
+            stream_free(plan);
+            st = NULL;
+        }
+    }
+    if (rc < 0) {
+        /* a failed plan stays failed: nothing more is planned */
+        stream_free(plan);
+        return rc;
+    }
+    return 0;
+}
+
 int evs_synth_plan_new(EvsSynth *self, const EvsLabels *phones, double alpha, double fps,
                        int nframes, EvsSynthPlan **out)
+{
+    int rc = evs_synth_plan_start(self, phones, alpha, fps, nframes, out);
+    if (rc >= 0 && (rc = evs_synth_plan_advance(self, *out, INT_MAX - 1)) < 0)
+        evs_synth_plan_free(out);
+    return rc;
+}
+
+int evs_synth_plan_start(EvsSynth *self, const EvsLabels *phones, double alpha, double fps,
+                         int nframes, EvsSynthPlan **out)
 {
     const EvsModel *m = self->m;
     int rc = 0, n = phones ? phones->n : 0;
@@ -790,22 +867,26 @@ int evs_synth_plan_new(EvsSynth *self, const EvsLabels *phones, double alpha, do
         p->start[i] = l->start, p->end[i] = l->end;
     }
 
-    if (self->p.no_selection) {
-        for (int i = 0; i < n; i++)
-            p->unit[i] = self->fixed[p->cls[i]];
-    } else {
-        int *pool = malloc(sizeof(int) * n);
-        if (!pool) {
+    /* an earlier plan still being planned borrows the pools, which this
+     * one may grow: finish it first */
+    if (self->streaming && (rc = evs_synth_plan_advance(self, self->streaming, INT_MAX - 1)) < 0)
+        goto end;
+    EvsPlanStream *st = p->stream = calloc(1, sizeof(*st));
+    if (!st) {
+        rc = evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
+        goto end;
+    }
+    st->owner = self;
+    if (!self->p.no_selection) {
+        if (!(st->pool = malloc(sizeof(int) * n))) {
             rc = evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
             goto end;
         }
         if ((size_t)self->npools * self->nnodes * sizeof(double) > POOL_CACHE_BYTES)
             evs_select_cache_clear(self->cache);
-        if ((rc = choose_pools(self, phones, p->cls, pool)) >= 0)
-            rc = evs_select_units_cached(self->g, pool, n, self->pool_off, self->pool_nodes,
-                                         self->npools, alpha, self->cache, p->unit, NULL);
-        free(pool);
-        if (rc < 0)
+        if ((rc = choose_pools(self, phones, p->cls, st->pool)) < 0 ||
+            (rc = evs_selector_new(&st->sel, self->g, st->pool, n, self->pool_off,
+                                   self->pool_nodes, self->npools, alpha, self->cache)) < 0)
             goto end;
     }
     for (int r = 0; r < m->nregions; r++)
@@ -821,8 +902,7 @@ int evs_synth_plan_new(EvsSynth *self, const EvsLabels *phones, double alpha, do
                         .edge_lo = self->edge_lo,
                         .edge_hi = self->edge_hi,
                         .linear = self->p.linear};
-    if ((rc = evs_interp_trajectory(self->g, p->start, p->end, p->unit, n, &io,
-                                    p->traj[m->mouth])) < 0)
+    if ((rc = evs_interp_new(&st->ip, self->g, p->start, p->end, n, &io, p->traj[m->mouth])) < 0)
         goto end;
     /* eyes, brows and the rest of the face follow one real recording, so
      * blinks and small head-texture changes are real and never freeze */
@@ -830,13 +910,6 @@ int evs_synth_plan_new(EvsSynth *self, const EvsLabels *phones, double alpha, do
         if (r != m->mouth && (rc = evs_interp_walk(self->walk_lo, self->walk_hi, fps, io.corpus_fps,
                                                    nframes, p->traj[r])) < 0)
             goto end;
-    /* graph nodes back to model frames */
-    for (int f = 0; f < nframes; f++) {
-        EvsTrajPoint *t = &p->traj[m->mouth][f];
-        t->a = self->g2f[t->a], t->b = self->g2f[t->b];
-    }
-    for (int i = 0; i < n; i++)
-        p->unit[i] = self->g2f[p->unit[i]];
     for (int r = 0; r < m->nregions; r++) {
         int K = m->regions[r].rank;
         if (!(p->app[r] = malloc(sizeof(float) * (size_t)K + 1))) {
@@ -845,7 +918,7 @@ int evs_synth_plan_new(EvsSynth *self, const EvsLabels *phones, double alpha, do
         }
         memcpy(p->app[r], self->off[r] + (size_t)self->app_clip * K, sizeof(float) * K);
     }
-    plan_mouth(self, p);
+    self->streaming = p;
 end:
     free(pscls);
     evs_phoneset_free(&lps);
@@ -860,6 +933,9 @@ int evs_synth_render(EvsSynth *self, const EvsSynthPlan *plan, int f, EvsImage *
     const EvsModel *m = self->m;
     if (f < 0 || f >= plan->nframes)
         return evs_fail(EVS_ERR_INVAL, "synth", "frame %d outside the plan", f);
+    if (f >= plan->ready)
+        return evs_fail(EVS_ERR_INVAL, "synth", "frame %d is not planned yet (%d are)", f,
+                        plan->ready);
     for (int r = 0; r < m->nregions; r++) {
         int K = m->regions[r].rank;
         evs_traj_eval(&plan->traj[r][f], self->xn[r], K, self->coef[r]);
@@ -1133,7 +1209,8 @@ int evs_synth_run(const EvsSynthOpts *o)
     t_plan = evs_seconds();
     evs_verbose("synth: model load %.3f s, labels and audio %.3f s, set-up %.3f s\n",
                 t_load - t_start, t_setup - t_load, t_plan - t_setup);
-    if ((rc = evs_synth_plan_new(s, phones, o->alpha, fps, nframes, &plan)) < 0)
+    /* planned frame by frame as rendering goes (evs_synth_plan_advance) */
+    if ((rc = evs_synth_plan_start(s, phones, o->alpha, fps, nframes, &plan)) < 0)
         goto end;
     t_plan = evs_seconds() - t_plan;
     nframes = plan->nframes;
@@ -1181,7 +1258,8 @@ int evs_synth_run(const EvsSynthOpts *o)
         if (ahead) {
             if ((rc = evs__ahead_get(ahead, f, &out)) < 0)
                 goto end;
-        } else if ((rc = evs_synth_render(s, plan, f, canon)) < 0) {
+        } else if ((f >= plan->ready && (rc = evs_synth_plan_advance(s, plan, f)) < 0) ||
+                   (rc = evs_synth_render(s, plan, f, canon)) < 0) {
             goto end;
         }
         if (o->onto) {
@@ -1227,7 +1305,8 @@ int evs_synth_run(const EvsSynthOpts *o)
         goto end;
     if (o->frames_dir && (rc = framedir_commit(&fd, nframes)) < 0)
         goto end;
-    evs_verbose("synth: plan %.3f s; whole run %.3f s\n", t_plan, evs_seconds() - t_start);
+    evs_verbose("synth: plan set-up %.3f s (units are chosen while rendering); whole run %.3f s\n",
+                t_plan, evs_seconds() - t_start);
     evs_info("synth: %d frames at %g fps (%.3f s), %d phones, alpha %g%s%s\n", nframes, fps,
              nframes / fps, plan->nphones, o->alpha, o->output ? " -> " : "",
              o->output ? o->output : "");

@@ -105,15 +105,39 @@ int evs_select_units(const EvsGeoGraph *g, const int *cls, int nphones, const in
                                    cost);
 }
 
-int evs_select_units_cached(const EvsGeoGraph *g, const int *cls, int nphones, const int *cand_off,
-                            const int *cand, int nclasses, double alpha, EvsSelectCache *cache,
-                            int *chosen, double *cost)
+struct EvsSelector {
+    const EvsGeoGraph *g;
+    const int *cls, *cand_off, *cand;
+    int nphones, nclasses, next, *chosen;
+    double alpha;
+    EvsSelectCache *cache;
+    double *dprev, *dnext, *vp, *vn;
+    const double **rows;
+    Ranked *rk;
+};
+
+void evs_selector_free(EvsSelector **self)
 {
-    int rc = 0, n = evs_geograph_nodes(g), maxc = 0;
-    double *dprev = NULL, *dnext = NULL, *vp = NULL, *vn = NULL;
-    const double **rows = NULL;
-    Ranked *rk = NULL;
-    const EvsGeoTable *T = cache ? cache->table : NULL;
+    if (!self || !*self)
+        return;
+    EvsSelector *s = *self;
+    free(s->chosen);
+    free(s->dprev);
+    free(s->dnext);
+    free(s->vp);
+    free(s->vn);
+    free(s->rows);
+    free(s->rk);
+    free(s);
+    *self = NULL;
+}
+
+int evs_selector_new(EvsSelector **out, const EvsGeoGraph *g, const int *cls, int nphones,
+                     const int *cand_off, const int *cand, int nclasses, double alpha,
+                     EvsSelectCache *cache)
+{
+    int n = evs_geograph_nodes(g), maxc = 0;
+    *out = NULL;
     if (!(alpha >= 0.0 && alpha <= 1.0))
         return evs_fail(EVS_ERR_RANGE, "synth", "alpha %g is outside [0, 1]", alpha);
     for (int i = 0; i < nphones; i++) {
@@ -127,97 +151,124 @@ int evs_select_units_cached(const EvsGeoGraph *g, const int *cls, int nphones, c
         if (m > maxc)
             maxc = m;
     }
-    dprev = malloc(sizeof(double) * n);
-    dnext = malloc(sizeof(double) * n);
-    rk = malloc(sizeof(Ranked) * (size_t)(maxc + 1));
-    vp = malloc(sizeof(double) * (size_t)(maxc + 1));
-    vn = malloc(sizeof(double) * (size_t)(maxc + 1));
-    rows = malloc(sizeof(*rows) * (size_t)(maxc + 1));
-    if (!dprev || !dnext || !rk || !vp || !vn || !rows) {
-        rc = evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
-        goto end;
+    EvsSelector *s = calloc(1, sizeof(*s));
+    if (!s)
+        return evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
+    *s = (EvsSelector){.g = g,
+                       .cls = cls,
+                       .cand_off = cand_off,
+                       .cand = cand,
+                       .nphones = nphones,
+                       .nclasses = nclasses,
+                       .alpha = alpha,
+                       .cache = cache};
+    s->chosen = malloc(sizeof(int) * (size_t)(nphones + 1));
+    s->dprev = malloc(sizeof(double) * n);
+    s->dnext = malloc(sizeof(double) * n);
+    s->rk = malloc(sizeof(Ranked) * (size_t)(maxc + 1));
+    s->vp = malloc(sizeof(double) * (size_t)(maxc + 1));
+    s->vn = malloc(sizeof(double) * (size_t)(maxc + 1));
+    s->rows = malloc(sizeof(*s->rows) * (size_t)(maxc + 1));
+    if (!s->chosen || !s->dprev || !s->dnext || !s->rk || !s->vp || !s->vn || !s->rows) {
+        evs_selector_free(&s);
+        return evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
     }
-    for (int i = 0; i < nphones; i++) {
-        const int *ci = cand + cand_off[cls[i]];
-        int mi = cand_off[cls[i] + 1] - cand_off[cls[i]];
-        const int *cn = NULL;
-        int mn = 0;
-        if (i + 1 < nphones)
-            cn = cand + cand_off[cls[i + 1]], mn = cand_off[cls[i + 1] + 1] - cand_off[cls[i + 1]];
-        /* vp[j] = D(c_{i-1}, c_j), vn[j] = min over c_{i+1} of D(c_j, c_{i+1}) */
-        if (T && in_table(T, ci, mi) && (i == 0 || evs_geotable_row(T, chosen[i - 1]) >= 0) &&
-            in_table(T, cn, mn)) {
-            const double *dp =
-                i > 0 ? evs_geotable_dist(T, evs_geotable_row(T, chosen[i - 1])) : NULL;
-            for (int k = 0; k < mn; k++)
-                rows[k] = evs_geotable_dist(T, evs_geotable_row(T, cn[k]));
-            for (int j = 0; j < mi; j++) {
-                int cj = evs_geotable_row(T, ci[j]);
-                vp[j] = dp ? dp[cj] : 0.0;
-                double best = mn > 0 ? INFINITY : 0.0;
-                /* from each c_{i+1}, as the multi-source run would sum it */
-                for (int k = 0; k < mn; k++) {
-                    double d = rows[k][cj];
-                    if (d < best)
-                        best = d;
-                }
-                vn[j] = best;
-            }
-        } else {
-            if (i > 0 &&
-                (rc = evs_geograph_dijkstra(g, &chosen[i - 1], 1, ci, mi, dprev, NULL)) < 0)
-                goto end;
-            const double *next = dnext;
-            if (i + 1 < nphones) {
-                int k = cls[i + 1];
-                /* a set queried once (a rare phone context) only needs the
-                 * distances to this phone's candidates, which stops early; one
-                 * queried again gets all its distances kept */
-                if (cache && cache->nclasses == nclasses &&
-                    (cache->dist[k] || cache->uses[k]++ > 0)) {
-                    if (!cache->dist[k]) {
-                        if (!(cache->dist[k] = malloc(sizeof(double) * n))) {
-                            rc = evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
-                            goto end;
-                        }
-                        if ((rc = evs_geograph_dijkstra(g, cn, mn, NULL, 0, cache->dist[k],
-                                                        NULL)) < 0) {
-                            free(cache->dist[k]);
-                            cache->dist[k] = NULL;
-                            goto end;
-                        }
-                    }
-                    next = cache->dist[k];
-                } else if ((rc = evs_geograph_dijkstra(g, cn, mn, ci, mi, dnext, NULL)) < 0) {
-                    goto end;
-                }
-            }
-            for (int j = 0; j < mi; j++) {
-                vp[j] = i > 0 ? dprev[ci[j]] : 0.0;
-                vn[j] = i + 1 < nphones ? next[ci[j]] : 0.0;
-            }
-        }
-        int m = 0;
+    *out = s;
+    return 0;
+}
+
+int evs_selector_next(EvsSelector *self, int *unit, double *cost)
+{
+    EvsSelector *s = self;
+    const EvsGeoGraph *g = s->g;
+    const int *cls = s->cls, *cand_off = s->cand_off, *cand = s->cand, *chosen = s->chosen;
+    int i = s->next, nphones = s->nphones, n = evs_geograph_nodes(g), rc;
+    EvsSelectCache *cache = s->cache;
+    const EvsGeoTable *T = cache ? cache->table : NULL;
+    double *vp = s->vp, *vn = s->vn;
+    if (i >= nphones)
+        return evs_fail(EVS_ERR_INVAL, "synth", "selection: all %d phones are chosen", nphones);
+    const int *ci = cand + cand_off[cls[i]];
+    int mi = cand_off[cls[i] + 1] - cand_off[cls[i]];
+    const int *cn = NULL;
+    int mn = 0;
+    if (i + 1 < nphones)
+        cn = cand + cand_off[cls[i + 1]], mn = cand_off[cls[i + 1] + 1] - cand_off[cls[i + 1]];
+    /* vp[j] = D(c_{i-1}, c_j), vn[j] = min over c_{i+1} of D(c_j, c_{i+1}) */
+    if (T && in_table(T, ci, mi) && (i == 0 || evs_geotable_row(T, chosen[i - 1]) >= 0) &&
+        in_table(T, cn, mn)) {
+        const double *dp = i > 0 ? evs_geotable_dist(T, evs_geotable_row(T, chosen[i - 1])) : NULL;
+        for (int k = 0; k < mn; k++)
+            s->rows[k] = evs_geotable_dist(T, evs_geotable_row(T, cn[k]));
         for (int j = 0; j < mi; j++) {
-            if (i > 0 && ci[j] == chosen[i - 1] && mi > 1)
-                continue;
-            double e = vp[j] + vn[j];
-            rk[m++] = (Ranked){e, ci[j]};
+            int cj = evs_geotable_row(T, ci[j]);
+            vp[j] = dp ? dp[cj] : 0.0;
+            double best = mn > 0 ? INFINITY : 0.0;
+            /* from each c_{i+1}, as the multi-source run would sum it */
+            for (int k = 0; k < mn; k++) {
+                double d = s->rows[k][cj];
+                if (d < best)
+                    best = d;
+            }
+            vn[j] = best;
         }
-        qsort(rk, (size_t)m, sizeof(Ranked), cmp_ranked);
-        int r = (int)lround(alpha * (m - 1));
-        chosen[i] = rk[r].node;
-        if (cost)
-            cost[i] = rk[r].e;
+    } else {
+        if (i > 0 && (rc = evs_geograph_dijkstra(g, &chosen[i - 1], 1, ci, mi, s->dprev, NULL)) < 0)
+            return rc;
+        const double *next = s->dnext;
+        if (i + 1 < nphones) {
+            int k = cls[i + 1];
+            /* a set queried once (a rare phone context) only needs the
+             * distances to this phone's candidates, which stops early; one
+             * queried again gets all its distances kept */
+            if (cache && cache->nclasses == s->nclasses &&
+                (cache->dist[k] || cache->uses[k]++ > 0)) {
+                if (!cache->dist[k]) {
+                    if (!(cache->dist[k] = malloc(sizeof(double) * n)))
+                        return evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
+                    if ((rc = evs_geograph_dijkstra(g, cn, mn, NULL, 0, cache->dist[k], NULL)) <
+                        0) {
+                        free(cache->dist[k]);
+                        cache->dist[k] = NULL;
+                        return rc;
+                    }
+                }
+                next = cache->dist[k];
+            } else if ((rc = evs_geograph_dijkstra(g, cn, mn, ci, mi, s->dnext, NULL)) < 0) {
+                return rc;
+            }
+        }
+        for (int j = 0; j < mi; j++) {
+            vp[j] = i > 0 ? s->dprev[ci[j]] : 0.0;
+            vn[j] = i + 1 < nphones ? next[ci[j]] : 0.0;
+        }
     }
-end:
-    free(dprev);
-    free(dnext);
-    free(vp);
-    free(vn);
-    free(rows);
-    free(rk);
-    return rc;
+    int m = 0;
+    for (int j = 0; j < mi; j++) {
+        if (i > 0 && ci[j] == chosen[i - 1] && mi > 1)
+            continue;
+        s->rk[m++] = (Ranked){vp[j] + vn[j], ci[j]};
+    }
+    qsort(s->rk, (size_t)m, sizeof(Ranked), cmp_ranked);
+    int r = (int)lround(s->alpha * (m - 1));
+    s->chosen[i] = s->rk[r].node;
+    s->next = i + 1;
+    *unit = s->rk[r].node;
+    if (cost)
+        *cost = s->rk[r].e;
+    return i;
+}
+
+int evs_select_units_cached(const EvsGeoGraph *g, const int *cls, int nphones, const int *cand_off,
+                            const int *cand, int nclasses, double alpha, EvsSelectCache *cache,
+                            int *chosen, double *cost)
+{
+    EvsSelector *s = NULL;
+    int rc = evs_selector_new(&s, g, cls, nphones, cand_off, cand, nclasses, alpha, cache);
+    for (int i = 0; rc >= 0 && i < nphones; i++)
+        rc = evs_selector_next(s, &chosen[i], cost ? &cost[i] : NULL);
+    evs_selector_free(&s);
+    return rc < 0 ? rc : 0;
 }
 
 int evs_select_fixed(const EvsGeoGraph *g, const int *cand_off, const int *cand, int nclasses,

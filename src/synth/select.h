@@ -55,6 +55,22 @@ int evs_select_units_cached(const EvsGeoGraph *g, const int *cls, int nphones, c
                             const int *cand, int nclasses, double alpha, EvsSelectCache *cache,
                             int *chosen, double *cost);
 
+/** The same selection one phone at a time, for rendering that starts
+ *  before the sentence is planned (and, later, phones that arrive live):
+ *  phone i needs only c_{i-1} and the class of phone i+1.
+ *  The arrays (@p cls, @p cand_off, @p cand) and @p cache are borrowed. */
+typedef struct EvsSelector EvsSelector;
+/** @return 0 or a negative code, as evs_select_units. */
+int evs_selector_new(EvsSelector **out, const EvsGeoGraph *g, const int *cls, int nphones,
+                     const int *cand_off, const int *cand, int nclasses, double alpha,
+                     EvsSelectCache *cache);
+/** Choose the next phone's unit. @param unit node out @param cost its E, or NULL
+ *  @return the phone's index, or a negative code (EVS_ERR_INVAL once all
+ *          are chosen). */
+int evs_selector_next(EvsSelector *self, int *unit, double *cost);
+/** Free; sets *self to NULL. */
+void evs_selector_free(EvsSelector **self);
+
 /** The VWS baseline (--no-selection): one fixed unit per class, the
  *  candidate nearest (Euclidean) to the mean of its class's candidates.
  *  @param fixed nclasses nodes out (-1 for a class without candidates)
