@@ -97,7 +97,7 @@ static int run(int argc, char **argv)
     EvsSynthOpts o;
     evs_synth_opts_default(&o);
     double alpha = 0, fps = 0, beta = 2;
-    int knn = -1, crf = 18, no_sel = 0, linear = 0, no_blend = 0, raw_app = 0, no_ctx = 0,
+    int knn = -1, crf = 18, no_sel = 0, no_table = 0, linear = 0, no_blend = 0, raw_app = 0, no_ctx = 0,
         ctx_min = EVS_SYNTH_CTX_MIN;
     const EvsOption opts[] = {
         {"output", 'o', EVS_OPT_STRING, &o.output, "OUT.mp4", "H.264/AAC video to write", 0, 0},
@@ -127,6 +127,10 @@ static int run(int argc, char **argv)
          "units a phone-context candidate pool needs before it is used", 1, 100000},
         {"no-context", 0, EVS_OPT_FLAG, &no_ctx, NULL,
          "ablation: every unit of the viseme class is a candidate (no phone-context pools)", 0, 0},
+        {"no-unit-table", 0, EVS_OPT_FLAG, &no_table, NULL,
+         "Dijkstra per query instead of the cached unit-pair distance table (same output; for "
+         "benchmarks)",
+         0, 0},
         {NULL, 0, 0, NULL, NULL, NULL, 0, 0},
     };
     const EvsCommandSpec spec = {"synth",
@@ -160,6 +164,7 @@ static int run(int argc, char **argv)
     o.params.no_blend = no_blend;
     o.params.raw_appearance = raw_app;
     o.params.no_context = no_ctx;
+    o.params.no_table = no_table;
     o.params.ctx_min = ctx_min;
     rc = evs_synth_run(&o);
 end:

@@ -151,10 +151,34 @@ static void synth_cache_dir(char *buf, size_t size, int nframes)
     }
 }
 
-static int cmp_double(const void *a, const void *b)
+/* The k-th smallest of a[0..n) (a is reordered): the value a sort would put
+ * at k, in linear expected time; the medians below were a quarter of the
+ * synthesiser's set-up as sorts. */
+static double kth_smallest(double *a, int n, int k)
 {
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
+    int lo = 0, hi = n - 1;
+    while (lo < hi) {
+        double pivot = a[lo + (hi - lo) / 2];
+        int i = lo, j = hi;
+        while (i <= j) {
+            while (a[i] < pivot)
+                i++;
+            while (a[j] > pivot)
+                j--;
+            if (i <= j) {
+                double t = a[i];
+                a[i] = a[j], a[j] = t;
+                i++, j--;
+            }
+        }
+        if (k <= j)
+            hi = j;
+        else if (k >= i)
+            lo = i;
+        else
+            break;
+    }
+    return a[k];
 }
 
 /* Graph nodes: the kept frames whose (appearance-normalised) mouth vector is
@@ -181,8 +205,7 @@ static int choose_nodes(EvsSynth *s)
     for (int j = 0; j < K; j++) {
         for (int k = 0; k < n; k++)
             col[k] = xn[(size_t)k * K + j];
-        qsort(col, (size_t)n, sizeof(double), cmp_double);
-        med[j] = col[n / 2];
+        med[j] = kth_smallest(col, n, n / 2);
     }
     for (int k = 0; k < n; k++) {
         double q = 0;
@@ -192,12 +215,10 @@ static int choose_nodes(EvsSynth *s)
         }
         d[k] = tmp[k] = sqrt(q);
     }
-    qsort(tmp, (size_t)n, sizeof(double), cmp_double);
-    double md = tmp[n / 2];
+    double md = kth_smallest(tmp, n, n / 2);
     for (int k = 0; k < n; k++)
         tmp[k] = fabs(d[k] - md);
-    qsort(tmp, (size_t)n, sizeof(double), cmp_double);
-    double thr = md + 6 * 1.4826 * tmp[n / 2];
+    double thr = md + 6 * 1.4826 * kth_smallest(tmp, n, n / 2);
     for (int k = 0; k < n; k++)
         nout += d[k] > thr;
     if (s->p.keep_outliers || nout > n / 4)
