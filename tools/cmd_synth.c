@@ -97,6 +97,8 @@ static int run(int argc, char **argv)
     EvsSynthOpts o;
     evs_synth_opts_default(&o);
     double alpha = 0, fps = 0, beta = 2;
+    const char *audio_dir = NULL;
+    int batch = 0;
     int knn = -1, crf = 18, no_sel = 0, no_table = 0, linear = 0, no_blend = 0, raw_app = 0, no_ctx = 0,
         ctx_min = EVS_SYNTH_CTX_MIN;
     const EvsOption opts[] = {
@@ -105,6 +107,11 @@ static int run(int argc, char **argv)
          "emphasis in [0,1]: 0 hypo-articulated (paper's rule), 1 hyper-articulated", 0, 0},
         {"audio", 0, EVS_OPT_STRING, &o.audio, "FILE", "speech to mux (any FFmpeg-readable file)",
          0, 0},
+        {"batch", 0, EVS_OPT_FLAG, &batch, NULL,
+         "many LABELS files in one run (the model is loaded once): each to -o DIR/<name>.mp4", 0,
+         0},
+        {"audio-dir", 0, EVS_OPT_STRING, &audio_dir, "DIR",
+         "with --batch: the speech of each LABELS file, DIR/<name>.* (wav, mpg, ...)", 0, 0},
         {"onto", 0, EVS_OPT_STRING, &o.onto, "VIDEO",
          "re-animate the mouth of a real video of the same person", 0, 0},
         {"fps", 0, EVS_OPT_DOUBLE, &fps, "F", "output frame rate (default: the model's)", 0, 0},
@@ -134,16 +141,30 @@ static int run(int argc, char **argv)
         {NULL, 0, 0, NULL, NULL, NULL, 0, 0},
     };
     const EvsCommandSpec spec = {"synth",
-                                 "MODEL LABELS",
+                                 "MODEL LABELS (or --batch MODEL LABELS...)",
                                  "synthesise a talking-head video from a model and phone labels "
                                  "(`evs synth strip --help`: compare videos side by side)",
                                  opts,
                                  2,
-                                 2};
+                                 100000};
     const char **pos = NULL;
     int npos = 0, rc;
     if ((rc = evs_cli_parse(&spec, argc, argv, &pos, &npos)) != 0)
         goto end;
+    if (!batch && npos > 2) {
+        rc = evs_fail(EVS_ERR_USAGE, "synth",
+                      "%d label files given: one per run, or --batch with -o DIR", npos - 1);
+        goto end;
+    }
+    if (!batch && audio_dir) {
+        rc = evs_fail(EVS_ERR_USAGE, "synth", "--audio-dir needs --batch (one sentence: --audio)");
+        goto end;
+    }
+    if (batch && (o.audio || o.frames_dir)) {
+        rc = evs_fail(EVS_ERR_USAGE, "synth", "--batch takes --audio-dir, not %s",
+                      o.audio ? "--audio" : "--frames");
+        goto end;
+    }
     if (!o.output && !o.frames_dir) {
         rc = evs_fail(EVS_ERR_USAGE, "synth", "give -o OUT.mp4 and/or --frames DIR");
         goto end;
@@ -166,7 +187,7 @@ static int run(int argc, char **argv)
     o.params.no_context = no_ctx;
     o.params.no_table = no_table;
     o.params.ctx_min = ctx_min;
-    rc = evs_synth_run(&o);
+    rc = batch ? evs_synth_batch(&o, pos + 1, npos - 1, o.output, audio_dir) : evs_synth_run(&o);
 end:
     free(pos);
     return rc;

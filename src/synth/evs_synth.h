@@ -103,6 +103,7 @@ typedef struct EvsSynthPlan {
     int ready;    /* leading frames planned: traj, mouth and the units of their
                      phones are final (nframes once planned) */
     EvsPlanStream *stream; /* private: the rest of the planning, or NULL */
+    unsigned look;         /* private: changes with the plan's appearance (app) */
 } EvsSynthPlan;
 
 /** Select units and interpolate for phone-level @p phones (validated, in
@@ -172,5 +173,13 @@ void evs_synth_opts_default(EvsSynthOpts *o);
  *  is left under the output names on failure.
  *  @return 0 or a negative code with the message recorded. */
 int evs_synth_run(const EvsSynthOpts *o);
+/** evs_synth_run for many label files with one model load and set-up:
+ *  labels[i] (its base name B) goes to @p outdir/B.mp4, with the speech
+ *  @p audio_dir/B.* when @p audio_dir is given (else no sound, or o->onto's).
+ *  o->labels, o->output and o->audio are ignored. Stops at the first
+ *  failure; the videos written before it are complete.
+ *  @return 0 or a negative code with the message recorded. */
+int evs_synth_batch(const EvsSynthOpts *o, const char *const *labels, int n, const char *outdir,
+                    const char *audio_dir);
 
 #endif

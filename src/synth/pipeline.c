@@ -8,6 +8,7 @@
 #include <dirent.h>
 #include <limits.h>
 #include <math.h>
+#include <stdatomic.h>
 #include <stdlib.h>
 #include <string.h>
 #include <strings.h>
@@ -31,6 +32,8 @@ struct EvsSynth {
     EvsSelectCache *cache;  /* lookahead distances per class */
     EvsGeoTable *table;     /* unit-pair geodesics, or NULL (too many units) */
     EvsSynthPlan *streaming; /* a plan still being planned: it borrows the pools */
+    unsigned rendered_look;  /* plan->look the renderer's cached textures are of */
+    int64_t *keys;           /* scratch: texture key per region */
     int nnodes, *g2f, *f2g; /* graph node <-> model frame (outliers are no node) */
     float **coef;           /* scratch: one vector per region */
     /* Per-recording appearance (docs/SYNTHESIS.md): off[r] is rank x nclips,
@@ -53,6 +56,10 @@ struct EvsSynth {
 };
 
 #define CTX_EDGE (-2)
+
+/* Identifies a plan's appearance for the renderer's texture cache; shared
+ * by all synthesisers, so two plans never look alike by chance. */
+static _Atomic unsigned look_counter = 1;
 /* Lookahead distances kept for at most this many bytes. */
 #define POOL_CACHE_BYTES ((size_t)256 << 20)
 
@@ -111,6 +118,7 @@ void evs_synth_free(EvsSynth **self)
             free(s->mu[r]);
     }
     free(s->ctx);
+    free(s->keys);
     free(s->pool_key);
     free(s->pool_off);
     free(s->pool_nodes);
@@ -383,7 +391,8 @@ int evs_synth_new(EvsSynth **out, const EvsModel *m, const EvsSynthParams *p)
     s->run_lo = malloc(sizeof(int) * nn), s->run_hi = malloc(sizeof(int) * nn);
     s->edge_lo = malloc(sizeof(int) * nn), s->edge_hi = malloc(sizeof(int) * nn);
     s->coef = calloc((size_t)m->nregions, sizeof(float *));
-    if (!s->cand_off || !s->cand || !s->fixed || !s->run_lo || !s->run_hi || !s->edge_lo ||
+    s->keys = malloc(sizeof(int64_t) * (size_t)m->nregions);
+    if (!s->keys || !s->cand_off || !s->cand || !s->fixed || !s->run_lo || !s->run_hi || !s->edge_lo ||
         !s->edge_hi || !s->coef) {
         rc = evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
         goto end;
@@ -744,6 +753,7 @@ int evs_synth_plan_set_appearance(const EvsSynth *self, EvsSynthPlan *plan, int 
         return rc;
     if (r == self->m->mouth)
         plan_mouth(self, plan, 0, plan->ready);
+    plan->look = look_counter++;
     return 0;
 }
 
@@ -939,6 +949,7 @@ int evs_synth_plan_start(EvsSynth *self, const EvsLabels *phones, double alpha, 
         }
         memcpy(p->app[r], self->off[r] + (size_t)self->app_clip * K, sizeof(float) * K);
     }
+    p->look = look_counter++;
     self->streaming = p;
 end:
     free(pscls);
@@ -957,13 +968,22 @@ int evs_synth_render(EvsSynth *self, const EvsSynthPlan *plan, int f, EvsImage *
     if (f >= plan->ready)
         return evs_fail(EVS_ERR_INVAL, "synth", "frame %d is not planned yet (%d are)", f,
                         plan->ready);
+    /* a region showing one real frame (t = 0: the upper-face walk at the
+     * corpus rate) has that frame's texture each time: keyed by frame */
+    int64_t *keys = self->keys;
+    if (plan->look != self->rendered_look) {
+        evs_renderer_forget(self->r);
+        self->rendered_look = plan->look;
+    }
     for (int r = 0; r < m->nregions; r++) {
         int K = m->regions[r].rank;
-        evs_traj_eval(&plan->traj[r][f], self->xn[r], K, self->coef[r]);
+        const EvsTrajPoint *t = &plan->traj[r][f];
+        evs_traj_eval(t, self->xn[r], K, self->coef[r]);
         for (int k = 0; k < K; k++)
             self->coef[r][k] += plan->app[r][k];
+        keys[r] = r != m->mouth && (t->t == 0 || t->a == t->b) ? t->a : -1;
     }
-    return evs_renderer_face(self->r, (const float *const *)self->coef, canon);
+    return evs_renderer_face_keyed(self->r, (const float *const *)self->coef, keys, canon);
 }
 
 /* ------------------------------------------------------------ the run */
@@ -1128,12 +1148,11 @@ end:
     return rc;
 }
 
-int evs_synth_run(const EvsSynthOpts *o)
+/* One sentence with a loaded model and its synthesiser. */
+static int run_one(const EvsSynthOpts *o, const EvsModel *m, EvsSynth *s, double *seconds)
 {
     int rc = 0;
-    EvsModel *m = NULL;
     EvsLabels *lab = NULL, *aligned = NULL;
-    EvsSynth *s = NULL;
     EvsSynthPlan *plan = NULL;
     EvsImage *canon = NULL;
     EvsVideoWriter *w = NULL;
@@ -1153,10 +1172,7 @@ int evs_synth_run(const EvsSynthOpts *o)
         return evs_fail(EVS_ERR_USAGE, "synth", "no output: give -o OUT.mp4 or --frames DIR");
     if (!o->labels && !o->phones)
         return evs_fail(EVS_ERR_USAGE, "synth", "no labels");
-    double t_start = evs_seconds(), t_load, t_setup, t_plan;
-    if ((rc = evs_model_load(o->model, &m)) < 0)
-        goto end;
-    t_load = evs_seconds();
+    double t_start = evs_seconds(), t_plan;
     if (o->labels) {
         if ((rc = evs_labels_load(o->labels, NULL, &lab)) < 0)
             goto end;
@@ -1224,12 +1240,8 @@ int evs_synth_run(const EvsSynthOpts *o)
     const float *speech = pcm ? pcm : o->pcm;
     int64_t nspeech = pcm ? npcm : o->pcm_samples;
 
-    t_setup = evs_seconds();
-    if ((rc = evs_synth_new(&s, m, &o->params)) < 0)
-        goto end;
     t_plan = evs_seconds();
-    evs_verbose("synth: model load %.3f s, labels and audio %.3f s, set-up %.3f s\n",
-                t_load - t_start, t_setup - t_load, t_plan - t_setup);
+    evs_verbose("synth: labels and audio %.3f s\n", t_plan - t_start);
     /* planned frame by frame as rendering goes (evs_synth_plan_advance) */
     if ((rc = evs_synth_plan_start(s, phones, o->alpha, fps, nframes, &plan)) < 0)
         goto end;
@@ -1326,8 +1338,10 @@ int evs_synth_run(const EvsSynthOpts *o)
         goto end;
     if (o->frames_dir && (rc = framedir_commit(&fd, nframes)) < 0)
         goto end;
-    evs_verbose("synth: plan set-up %.3f s (units are chosen while rendering); whole run %.3f s\n",
+    evs_verbose("synth: plan set-up %.3f s (units are chosen while rendering); sentence %.3f s\n",
                 t_plan, evs_seconds() - t_start);
+    if (seconds)
+        *seconds = nframes / fps;
     evs_info("synth: %d frames at %g fps (%.3f s), %d phones, alpha %g%s%s\n", nframes, fps,
              nframes / fps, plan->nphones, o->alpha, o->output ? " -> " : "",
              o->output ? o->output : "");
@@ -1340,10 +1354,121 @@ end:
     evs_tracker_free(&tr);
     evs_video_free(&vr);
     evs_synth_plan_free(&plan);
-    evs_synth_free(&s);
     evs_labels_free(&aligned);
     evs_labels_free(&lab);
-    evs_model_free(&m);
     free(pcm);
+    return rc;
+}
+
+static int check_opts(const EvsSynthOpts *o)
+{
+    if (!(o->alpha >= 0 && o->alpha <= 1))
+        return evs_fail(EVS_ERR_RANGE, "synth", "alpha %g is outside [0, 1]", o->alpha);
+    if (!o->output && !o->frames_dir)
+        return evs_fail(EVS_ERR_USAGE, "synth", "no output: give -o OUT.mp4 or --frames DIR");
+    if (!o->labels && !o->phones)
+        return evs_fail(EVS_ERR_USAGE, "synth", "no labels");
+    return 0;
+}
+
+/* model and synthesiser, timed for -v */
+static int load_synth(const EvsSynthOpts *o, EvsModel **m, EvsSynth **s)
+{
+    double t0 = evs_seconds(), t1;
+    int rc = evs_model_load(o->model, m);
+    t1 = evs_seconds();
+    if (rc >= 0 && (rc = evs_synth_new(s, *m, &o->params)) >= 0)
+        evs_verbose("synth: model load %.3f s, set-up %.3f s\n", t1 - t0, evs_seconds() - t1);
+    return rc;
+}
+
+int evs_synth_run(const EvsSynthOpts *o)
+{
+    EvsModel *m = NULL;
+    EvsSynth *s = NULL;
+    int rc = check_opts(o);
+    if (rc >= 0 && (rc = load_synth(o, &m, &s)) >= 0)
+        rc = run_one(o, m, s, NULL);
+    evs_synth_free(&s);
+    evs_model_free(&m);
+    return rc;
+}
+
+/* DIR/BASE.EXT for the first EXT that names a regular file, or "" */
+static void find_by_base(const char *dir, const char *base, char *out, size_t size)
+{
+    out[0] = 0;
+    DIR *d = opendir(dir);
+    if (!d)
+        return;
+    size_t bl = strlen(base);
+    char best[1024] = "";
+    struct dirent *e;
+    while ((e = readdir(d))) {
+        if (strncmp(e->d_name, base, bl) || e->d_name[bl] != '.' || !e->d_name[bl + 1])
+            continue;
+        /* several matches: the first by name, so the choice is repeatable */
+        if (!best[0] || strcmp(e->d_name, best) < 0)
+            snprintf(best, sizeof(best), "%s", e->d_name);
+    }
+    closedir(d);
+    if (best[0])
+        snprintf(out, size, "%s/%s", dir, best);
+}
+
+int evs_synth_batch(const EvsSynthOpts *o, const char *const *labels, int n, const char *outdir,
+                    const char *audio_dir)
+{
+    EvsModel *m = NULL;
+    EvsSynth *s = NULL;
+    struct stat st;
+    int rc = 0, done = 0;
+    if (n <= 0)
+        return evs_fail(EVS_ERR_USAGE, "synth", "batch: no label files");
+    if (!outdir || stat(outdir, &st) != 0 || !S_ISDIR(st.st_mode))
+        return evs_fail(EVS_ERR_USAGE, "synth", "batch: -o must name an existing folder, got '%s'",
+                        outdir ? outdir : "");
+    if (audio_dir && (stat(audio_dir, &st) != 0 || !S_ISDIR(st.st_mode)))
+        return evs_fail(EVS_ERR_USAGE, "synth", "batch: --audio-dir '%s' is not a folder",
+                        audio_dir);
+    EvsSynthOpts one = *o;
+    one.labels = labels[0], one.output = outdir, one.frames_dir = NULL;
+    if ((rc = check_opts(&one)) < 0 || (rc = load_synth(o, &m, &s)) < 0)
+        goto end;
+    double t0 = evs_seconds(), seconds = 0;
+    for (int i = 0; i < n; i++) {
+        char base[1024], out[4096], audio[4096] = "";
+        const char *slash = strrchr(labels[i], '/'), *name = slash ? slash + 1 : labels[i];
+        snprintf(base, sizeof(base), "%s", name);
+        char *dot = strrchr(base, '.');
+        if (dot && dot != base)
+            *dot = 0;
+        snprintf(out, sizeof(out), "%s/%s.mp4", outdir, base);
+        if (audio_dir) {
+            find_by_base(audio_dir, base, audio, sizeof(audio));
+            if (!audio[0]) {
+                rc = evs_fail(EVS_ERR_NOTFOUND, "synth", "batch: no speech for %s in %s (%s.*)",
+                              labels[i], audio_dir, base);
+                goto end;
+            }
+        }
+        one = *o;
+        one.labels = labels[i], one.phones = NULL, one.output = out, one.frames_dir = NULL;
+        one.audio = audio[0] ? audio : NULL;
+        one.pcm = NULL, one.pcm_samples = 0;
+        double sec = 0;
+        if ((rc = run_one(&one, m, s, &sec)) < 0)
+            goto end;
+        done++;
+        seconds += sec;
+    }
+    evs_info("synth: batch of %d sentences (%.1f s of video) in %.2f s after loading the model\n",
+             done, seconds, evs_seconds() - t0);
+end:
+    if (rc < 0 && done > 0)
+        evs_warn("synth", "batch stopped after %d of %d sentences; their videos are complete", done,
+                 n);
+    evs_synth_free(&s);
+    evs_model_free(&m);
     return rc;
 }

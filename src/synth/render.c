@@ -51,7 +51,16 @@ struct EvsRenderer {
     int *paste_off;  /* the same 4 taps as float offsets, like RegionMask.off */
     float *paste_w;  /* 4 weights per pixel (sum = alpha) */
     float *paste_bg; /* 3 per pixel: (1 - alpha) x the frame's colour */
+    /* Textures of keyed regions (evs_renderer_face_keyed), direct-mapped by
+     * key: the upper face replays real frames, each many times over */
+    int tc_slots;
+    float **tc_tex;  /* per region: tc_slots textures, or NULL */
+    int64_t **tc_key; /* per region: the key held by each slot, -1 empty */
 };
+
+/* Memory for the texture cache, all regions together. */
+#define TEX_CACHE_BYTES ((size_t)64 << 20)
+#define TEX_CACHE_SLOTS 256
 
 /* The Gaussian of evs_image_blur (OpenCV GaussianBlur on float images:
  * 2 round(4 sigma) + 1 taps, normalised in double, replicated border,
@@ -297,6 +306,11 @@ void evs_renderer_free(EvsRenderer **self)
     free(r->paste_off);
     free(r->paste_bg);
     free(r->ring_off);
+    if (r->tc_tex)
+        for (int i = 0; i < r->m->nregions; i++)
+            free(r->tc_tex[i]), free(r->tc_key[i]);
+    free(r->tc_tex);
+    free(r->tc_key);
     free(r);
     *self = NULL;
 }
@@ -456,7 +470,76 @@ end:
     return rc;
 }
 
+/* Region i's texture for coeffs: from the cache when key >= 0 names a
+ * texture made before (the caller promises equal keys mean equal coeffs),
+ * else reconstructed (and kept under key). */
+static int region_texture(EvsRenderer *self, int i, const float *coeffs, int64_t key,
+                          const float **tex)
+{
+    const EvsModel *m = self->m;
+    if (key < 0 || !self->tc_tex || !self->tc_tex[i]) {
+        *tex = self->tex;
+        return evs_model_reconstruct_region(m, i, coeffs, self->tex);
+    }
+    int slot = (int)(key % self->tc_slots);
+    float *t = self->tc_tex[i] + (size_t)slot * 3 * m->regions[i].npix;
+    *tex = t;
+    if (self->tc_key[i][slot] == key)
+        return 0;
+    self->tc_key[i][slot] = -1;
+    int rc = evs_model_reconstruct_region(m, i, coeffs, t);
+    if (rc >= 0)
+        self->tc_key[i][slot] = key;
+    return rc;
+}
+
+/* Room for keyed textures, made on first use; none (plain reconstruction)
+ * for regions that would not fit. */
+static void cache_init(EvsRenderer *self)
+{
+    const EvsModel *m = self->m;
+    size_t per = 0;
+    for (int i = 0; i < m->nregions; i++)
+        per += sizeof(float) * 3 * (size_t)m->regions[i].npix;
+    int slots = per ? (int)(TEX_CACHE_BYTES / per) : 0;
+    if (slots > TEX_CACHE_SLOTS)
+        slots = TEX_CACHE_SLOTS;
+    if (slots < 8 || !(self->tc_tex = calloc((size_t)m->nregions, sizeof(float *))) ||
+        !(self->tc_key = calloc((size_t)m->nregions, sizeof(int64_t *)))) {
+        free(self->tc_tex);
+        self->tc_tex = NULL;
+        self->tc_slots = -1; /* do not try again */
+        return;
+    }
+    self->tc_slots = slots;
+    for (int i = 0; i < m->nregions; i++) {
+        self->tc_tex[i] = malloc(sizeof(float) * 3 * (size_t)m->regions[i].npix * slots);
+        self->tc_key[i] = malloc(sizeof(int64_t) * slots);
+        if (!self->tc_tex[i] || !self->tc_key[i]) {
+            free(self->tc_tex[i]), free(self->tc_key[i]);
+            self->tc_tex[i] = NULL, self->tc_key[i] = NULL;
+            continue;
+        }
+        for (int k = 0; k < slots; k++)
+            self->tc_key[i][k] = -1;
+    }
+}
+
+void evs_renderer_forget(EvsRenderer *self)
+{
+    if (self->tc_key)
+        for (int i = 0; i < self->m->nregions; i++)
+            for (int k = 0; self->tc_key[i] && k < self->tc_slots; k++)
+                self->tc_key[i][k] = -1;
+}
+
 int evs_renderer_face(EvsRenderer *self, const float *const *coeffs, EvsImage *canon)
+{
+    return evs_renderer_face_keyed(self, coeffs, NULL, canon);
+}
+
+int evs_renderer_face_keyed(EvsRenderer *self, const float *const *coeffs, const int64_t *keys,
+                            EvsImage *canon)
 {
     const EvsModel *m = self->m;
     int rc, W = m->width, H = m->height;
@@ -466,18 +549,21 @@ int evs_renderer_face(EvsRenderer *self, const float *const *coeffs, EvsImage *c
         memcpy(EVS_IMG_ROW(canon, y), EVS_IMG_ROW(self->bg, y), sizeof(float) * 3 * W);
     int fast = canon->stride == self->bg->stride;
     float *cf = (float *)canon->data;
+    if (keys && !self->tc_slots)
+        cache_init(self);
     for (int i = 0; i < m->nregions; i++) {
         const RegionMask *q = &self->rm[i];
-        if ((rc = evs_model_reconstruct_region(m, i, coeffs[i], self->tex)) < 0)
+        const float *tex;
+        if ((rc = region_texture(self, i, coeffs[i], keys ? keys[i] : -1, &tex)) < 0)
             return rc;
         for (int k = 0; k < q->npix; k++) {
             float w = q->w[k];
             if (w <= 0)
                 continue;
             float *px = fast ? cf + q->off[k] : &EVS_IMG_F(canon, q->pix[k] % W, q->pix[k] / W, 0);
-            px[0] += w * self->tex[3 * k];
-            px[1] += w * self->tex[3 * k + 1];
-            px[2] += w * self->tex[3 * k + 2];
+            px[0] += w * tex[3 * k];
+            px[1] += w * tex[3 * k + 1];
+            px[2] += w * tex[3 * k + 2];
         }
     }
     for (int y = 0; y < H; y++) {

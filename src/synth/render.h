@@ -33,6 +33,15 @@ int evs_renderer_new(EvsRenderer **out, const EvsModel *model, const EvsRenderOp
  *  @param canon RGBF image of the canonical size, overwritten
  *  @return 0 or a negative code. */
 int evs_renderer_face(EvsRenderer *self, const float *const *coeffs, EvsImage *canon);
+/** evs_renderer_face where region r's texture may be reused: keys[r] >= 0
+ *  says coeffs[r] is the same vector whenever this key comes again (e.g.
+ *  the model frame an upper-face walk shows, until evs_renderer_forget);
+ *  -1 reconstructs. Keyed textures are kept in a bounded cache.
+ *  @param keys nregions keys, or NULL (= evs_renderer_face) */
+int evs_renderer_face_keyed(EvsRenderer *self, const float *const *coeffs, const int64_t *keys,
+                            EvsImage *canon);
+/** Drop every keyed texture (the vectors behind the keys changed). */
+void evs_renderer_forget(EvsRenderer *self);
 /** Paste a canonical face into the model's real source frame (its own
  *  warp), softly masked by the face mask: the full-resolution output.
  *  @param frame RGB24 of src_width x src_height, overwritten
