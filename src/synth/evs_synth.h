@@ -174,7 +174,8 @@ void evs_synth_opts_default(EvsSynthOpts *o);
  *  @return 0 or a negative code with the message recorded. */
 int evs_synth_run(const EvsSynthOpts *o);
 /** evs_synth_run for many label files with one model load and set-up:
- *  labels[i] (its base name B) goes to @p outdir/B.mp4, with the speech
+ *  labels[i] (its base name B) goes to @p outdir/B.mp4 (the folder is made
+ *  if missing), with the speech
  *  @p audio_dir/B.* when @p audio_dir is given (else no sound, or o->onto's).
  *  o->labels, o->output and o->audio are ignored. Stops at the first
  *  failure; the videos written before it are complete.

@@ -6,6 +6,7 @@
 #include "evs_synth.h"
 
 #include <dirent.h>
+#include <errno.h>
 #include <limits.h>
 #include <math.h>
 #include <stdatomic.h>
@@ -1425,9 +1426,13 @@ int evs_synth_batch(const EvsSynthOpts *o, const char *const *labels, int n, con
     int rc = 0, done = 0;
     if (n <= 0)
         return evs_fail(EVS_ERR_USAGE, "synth", "batch: no label files");
-    if (!outdir || stat(outdir, &st) != 0 || !S_ISDIR(st.st_mode))
-        return evs_fail(EVS_ERR_USAGE, "synth", "batch: -o must name an existing folder, got '%s'",
-                        outdir ? outdir : "");
+    if (!outdir || !*outdir)
+        return evs_fail(EVS_ERR_USAGE, "synth", "batch: give -o DIR");
+    if (stat(outdir, &st) != 0 && mkdir(outdir, 0777) != 0)
+        return evs_fail(EVS_ERROR(errno), "synth", "batch: cannot make folder %s: %s", outdir,
+                        strerror(errno));
+    if (stat(outdir, &st) != 0 || !S_ISDIR(st.st_mode))
+        return evs_fail(EVS_ERR_USAGE, "synth", "batch: -o must name a folder, got '%s'", outdir);
     if (audio_dir && (stat(audio_dir, &st) != 0 || !S_ISDIR(st.st_mode)))
         return evs_fail(EVS_ERR_USAGE, "synth", "batch: --audio-dir '%s' is not a folder",
                         audio_dir);

@@ -55,6 +55,29 @@ for opt in --no-selection "--fps 30 --linear --no-blend --knn 8 --beta 1.5"; do
   rm -f "$tmp/out/x.mp4"
 done
 
+# ---- --batch: one model load, each label file to DIR/<name>.mp4 with the
+# speech DIR/<name>.* from --audio-dir; the same video as one run
+mkdir -p "$tmp/b" "$tmp/speech"
+cp "$tmp/phones.tsv" "$tmp/b/$hid.tsv"
+ln -s "$held" "$tmp/speech/$hid.mpg"
+printf '0\t0.4\tsil\n0.4\t0.6\tB\n0.6\t0.9\tAA\n0.9\t1.3\tsil\n' > "$tmp/b/short.tsv"
+printf 'x' > "$tmp/speech/short.wav"  # not audio: must not be reached without --audio-dir
+# (the folder is made if missing)
+"$EVS" synth -q --batch "$tmp/m.evsm" "$tmp/b/$hid.tsv" "$tmp/b/short.tsv" -o "$tmp/bout" \
+  || { echo "FAIL: synth --batch"; fail=1; }
+nb=$("$EVS" probe "$tmp/bout/$hid.mp4" | awk '/^frames:/ {print $2}')
+ns=$("$EVS" probe "$tmp/bout/short.mp4" | awk '/^frames:/ {print $2}')
+# 1.3 s at 25 fps: 32.5 frames, rounded half away from zero
+[ "$nb" = "$want" ] && [ "$ns" = 33 ] || { echo "FAIL: batch frames $nb and $ns, want $want and 33"; fail=1; }
+"$EVS" synth -q "$tmp/m.evsm" "$tmp/b/$hid.tsv" -o "$tmp/one.mp4" || { echo "FAIL: synth"; fail=1; }
+cmp -s "$tmp/one.mp4" "$tmp/bout/$hid.mp4" || { echo "FAIL: batch video differs from a single run"; fail=1; }
+rm -f "$tmp/speech/short.wav"
+rm -rf "$tmp/bout"
+"$EVS" synth -q --batch "$tmp/m.evsm" "$tmp/b/$hid.tsv" -o "$tmp/bout" --audio-dir "$tmp/speech" \
+  || { echo "FAIL: synth --batch --audio-dir"; fail=1; }
+"$EVS" probe "$tmp/bout/$hid.mp4" | grep -q '^audio: aac' || { echo "FAIL: batch: no audio"; fail=1; }
+echo "ok: --batch $nb and $ns frames, same bytes as a single run, audio from --audio-dir"
+
 # ---- bad input
 printf '0\t0.3\tsil\n0.3\t0.5\tB\n0.5\t0.8\tAA\n0.8\t1.2\tsil\n' > "$tmp/ok.tsv"
 printf '0\t0.3\tsil\n0.3\t0.5\tB\n0.5\t0.8\tQQQ\n0.8\t1.2\tsil\n' > "$tmp/unknown.tsv"
@@ -85,4 +108,13 @@ expect_msg "newer model: says so" "newer"
 expect_fail 1 "unwritable output" "$EVS" synth "$m" "$tmp/ok.tsv" -o /nonexistent/dir/o.mp4
 expect_fail 2 "no output given" "$EVS" synth "$m" "$tmp/ok.tsv"
 expect_fail 2 "missing labels argument" "$EVS" synth "$m" -o "$o"
+expect_fail 2 "two label files without --batch" "$EVS" synth "$m" "$tmp/ok.tsv" "$tmp/ok.tsv" -o "$o"
+printf 'x' > "$tmp/afile"
+expect_fail 2 "--batch into a file, not a folder" "$EVS" synth --batch "$m" "$tmp/ok.tsv" \
+  -o "$tmp/afile"
+expect_fail 2 "--audio-dir without --batch" "$EVS" synth "$m" "$tmp/ok.tsv" -o "$o" \
+  --audio-dir "$tmp/speech"
+expect_fail 1 "--batch: a sentence without speech" "$EVS" synth --batch "$m" "$tmp/ok.tsv" \
+  -o "$tmp/out" --audio-dir "$tmp/speech"
+expect_msg "batch: names the missing speech" "no speech for"
 exit $fail
