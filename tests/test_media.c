@@ -483,6 +483,48 @@ end:
     avformat_free_context(out);
 }
 
+/* A frame that changes only inside a rectangle: declaring the rectangle
+ * (evs_video_writer_add_frame_changed, odd corners included) gives the
+ * same file as whole frames; declaring too small a one does not. */
+static void test_changed_rect(void)
+{
+    enum { RW = 64, RH = 48, RN = 12 };
+    const int rx = 13, ry = 9, rw = 27, rh = 21; /* odd, to test the 2x2 widening */
+    EvsImage *f = NULL;
+    EVS_CHECK(evs_image_alloc(&f, RW, RH, EVS_PIX_RGB24) == 0);
+    if (!f)
+        return;
+    char *bytes[3] = {0};
+    size_t size[3] = {0};
+    for (int mode = 0; mode < 3; mode++) {
+        char name[32];
+        snprintf(name, sizeof(name), "rect%d.mp4", mode);
+        EvsWriterOpts o = {.width = RW, .height = RH, .fps_num = 25, .fps_den = 1, .crf = 18};
+        EvsVideoWriter *w = NULL;
+        EVS_CHECK(evs_video_writer_new(&w, tmp(name), &o) == 0);
+        rng_state = 0x2545F4914F6CDD1Dull;
+        for (int y = 0; y < RH; y++)
+            for (int x = 0; x < 3 * RW; x++)
+                EVS_IMG_ROW(f, y)[x] = (uint8_t)(rng() & 255);
+        for (int i = 0; w && i < RN; i++) {
+            for (int y = ry; i > 0 && y < ry + rh; y++)
+                for (int x = 3 * rx; x < 3 * (rx + rw); x++)
+                    EVS_IMG_ROW(f, y)[x] = (uint8_t)(rng() & 255);
+            int rc = mode == 0 || i == 0 ? evs_video_writer_add_frame(w, f)
+                     : mode == 1 ? evs_video_writer_add_frame_changed(w, f, rx, ry, rw, rh)
+                                 : evs_video_writer_add_frame_changed(w, f, rx + 2, ry, rw - 2, rh);
+            EVS_CHECK(rc == 0);
+        }
+        EVS_CHECK(evs_video_writer_finish(&w) == 0);
+        EVS_CHECK(evs_file_read(tmp(name), "test", &bytes[mode], &size[mode]) == 0);
+    }
+    EVS_CHECK(bytes[0] && bytes[1] && size[0] == size[1] && !memcmp(bytes[0], bytes[1], size[0]));
+    EVS_CHECK(bytes[2] && (size[0] != size[2] || memcmp(bytes[0], bytes[2], size[0])));
+    for (int k = 0; k < 3; k++)
+        free(bytes[k]);
+    evs_image_free(&f);
+}
+
 int main(void)
 {
     snprintf(tmpdir, sizeof(tmpdir), "/tmp/evs_test_media_XXXXXX");
@@ -496,6 +538,7 @@ int main(void)
     test_wav();
     test_grid();
     test_vfr();
+    test_changed_rect();
     nftw(tmpdir, rm_one, 16, FTW_DEPTH | FTW_PHYS);
     return EVS_CHECK_DONE();
 }

@@ -109,6 +109,11 @@ int evs_video_writer_new(EvsVideoWriter **out, const char *path, const EvsWriter
  *  replicated, floats are rounded to 8 bits). Frame n is shown at n/fps.
  *  @return 0 or a negative code */
 int evs_video_writer_add_frame(EvsVideoWriter *self, const EvsImage *frame);
+/** evs_video_writer_add_frame for a frame that differs from the previous
+ *  one only inside the rectangle (x, y, w, h) (w < 0: anywhere), so that
+ *  only that part is converted to YUV. Same output as add_frame. */
+int evs_video_writer_add_frame_changed(EvsVideoWriter *self, const EvsImage *frame, int x, int y,
+                                       int w, int h);
 /** Append interleaved float audio (audio_channels per sample), in pieces of
  *  any size at any time before finish; sample k plays at k / audio_rate.
  *  Audio is encoded only up to the current video time, so the file comes

@@ -31,6 +31,10 @@ struct EvsVideoWriter {
      * frame is copied into a buffer with slack first. */
     uint8_t *scratch;
     size_t scratch_stride;
+    /* the vframe buffer still holds the previous frame's conversion (our
+     * RGB path), so a frame that changed only inside a rectangle needs
+     * only that converted */
+    const uint8_t *yuv_of;
 };
 
 static int fail_av(EvsVideoWriter *w, int averr, const char *what)
@@ -248,22 +252,22 @@ static int64_t video_time_in_samples(const EvsVideoWriter *w, int64_t frames)
  * (docs/BENCHMARKS.md, synth). */
 /* GCC -O2's "very cheap" vectoriser skips loops of unknown length */
 __attribute__((target_clones("avx2", "default"), optimize("vect-cost-model=dynamic"))) static void
-rgb_to_yuv420(const EvsImage *src, AVFrame *dst)
+rgb_to_yuv420(const EvsImage *src, AVFrame *dst, int x0, int y0, int x1, int y1)
 {
-    int W = src->width, H = src->height;
-    for (int y = 0; y < H; y++) {
+    /* [x0, x1) x [y0, y1), x0 and y0 even */
+    for (int y = y0; y < y1; y++) {
         const uint8_t *s = EVS_IMG_ROW(src, y);
         uint8_t *Y = dst->data[0] + (size_t)y * dst->linesize[0];
-        for (int x = 0; x < W; x++) {
+        for (int x = x0; x < x1; x++) {
             int r = s[3 * x], g = s[3 * x + 1], b = s[3 * x + 2];
             Y[x] = (uint8_t)((16829 * r + 33039 * g + 6416 * b + (16 << 16) + (1 << 15)) >> 16);
         }
     }
-    for (int y = 0; y < H / 2; y++) {
+    for (int y = y0 / 2; y < y1 / 2; y++) {
         const uint8_t *a = EVS_IMG_ROW(src, 2 * y), *c = EVS_IMG_ROW(src, 2 * y + 1);
         uint8_t *U = dst->data[1] + (size_t)y * dst->linesize[1];
         uint8_t *V = dst->data[2] + (size_t)y * dst->linesize[2];
-        for (int x = 0; x < W / 2; x++) {
+        for (int x = x0 / 2; x < x1 / 2; x++) {
             const uint8_t *p = a + 6 * x, *q = c + 6 * x;
             int r = p[0] + p[3] + q[0] + q[3], g = p[1] + p[4] + q[1] + q[4];
             int b = p[2] + p[5] + q[2] + q[5];
@@ -274,6 +278,12 @@ rgb_to_yuv420(const EvsImage *src, AVFrame *dst)
 }
 
 int evs_video_writer_add_frame(EvsVideoWriter *self, const EvsImage *frame)
+{
+    return evs_video_writer_add_frame_changed(self, frame, 0, 0, -1, -1);
+}
+
+int evs_video_writer_add_frame_changed(EvsVideoWriter *self, const EvsImage *frame, int cx, int cy,
+                                       int cw, int ch)
 {
     EvsVideoWriter *w = self;
     EvsImage *tmp = NULL;
@@ -293,9 +303,20 @@ int evs_video_writer_add_frame(EvsVideoWriter *self, const EvsImage *frame)
         goto end;
     }
     if (src->fmt == EVS_PIX_RGB24 && !getenv("EVS_SWSCALE")) {
-        rgb_to_yuv420(src, w->vframe);
+        int W = src->width, H = src->height, x0 = 0, y0 = 0, x1 = W, y1 = H;
+        if (cw >= 0 && ch >= 0 && w->yuv_of == w->vframe->data[0]) {
+            /* widen to whole 2x2 chroma blocks */
+            x0 = cx < 0 ? 0 : cx & ~1, y0 = cy < 0 ? 0 : cy & ~1;
+            x1 = cx + cw > W ? W : cx + cw, y1 = cy + ch > H ? H : cy + ch;
+            x1 += x1 & 1, y1 += y1 & 1;
+            x1 = x1 > W ? W : x1, y1 = y1 > H ? H : y1;
+        }
+        if (x1 > x0 && y1 > y0)
+            rgb_to_yuv420(src, w->vframe, x0, y0, x1, y1);
+        w->yuv_of = w->vframe->data[0];
         goto encode;
     }
+    w->yuv_of = NULL;
     enum AVPixelFormat sf = src->fmt == EVS_PIX_GRAY8 ? AV_PIX_FMT_GRAY8 : AV_PIX_FMT_RGB24;
     w->sws = sws_getCachedContext(w->sws, src->width, src->height, sf, w->o.width, w->o.height,
                                   AV_PIX_FMT_YUV420P, SWS_BICUBIC, NULL, NULL, NULL);

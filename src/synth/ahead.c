@@ -37,8 +37,9 @@ static void *ahead_main(void *arg)
             rc = evs_synth_plan_advance(a->s, a->plan, f);
         if (rc >= 0)
             rc = evs_synth_render(a->s, a->plan, f, a->canon);
+        /* from its second use a buffer holds a frame: only the face changes */
         if (rc >= 0)
-            rc = evs_renderer_frame(r, a->canon, a->frame[f % 2]);
+            rc = evs_renderer_frame_update(r, a->canon, a->frame[f % 2], f >= 2);
         pthread_mutex_lock(&a->mu);
         if (rc < 0) {
             const char *m = evs_error_message();

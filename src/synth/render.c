@@ -51,6 +51,7 @@ struct EvsRenderer {
     int *paste_off;  /* the same 4 taps as float offsets, like RegionMask.off */
     float *paste_w;  /* 4 weights per pixel (sum = alpha) */
     float *paste_bg; /* 3 per pixel: (1 - alpha) x the frame's colour */
+    int paste_x0, paste_y0, paste_x1, paste_y1; /* their bounding box, [x0, x1) */
     /* Textures of keyed regions (evs_renderer_face_keyed), direct-mapped by
      * key: the upper face replays real frames, each many times over */
     int tc_slots;
@@ -266,6 +267,12 @@ static int build_paste(EvsRenderer *r)
             if (a > 1)
                 a = 1;
             int q = r->npaste++;
+            if (q == 0)
+                r->paste_x0 = r->paste_x1 = x, r->paste_y0 = r->paste_y1 = y;
+            r->paste_x0 = x < r->paste_x0 ? x : r->paste_x0;
+            r->paste_y0 = y < r->paste_y0 ? y : r->paste_y0;
+            r->paste_x1 = x + 1 > r->paste_x1 ? x + 1 : r->paste_x1;
+            r->paste_y1 = y + 1 > r->paste_y1 ? y + 1 : r->paste_y1;
             r->paste_dst[q] = (int)((size_t)y * r->frame_bg->stride + (size_t)x * 3);
             for (int k = 0; k < 4; k++)
                 r->paste_src[4 * q + k] = idx[k], r->paste_w[4 * q + k] = a * tw[k],
@@ -587,6 +594,18 @@ int evs_renderer_face_keyed(EvsRenderer *self, const float *const *coeffs, const
 
 int evs_renderer_frame(EvsRenderer *self, const EvsImage *canon, EvsImage *frame)
 {
+    return evs_renderer_frame_update(self, canon, frame, 0);
+}
+
+void evs_renderer_frame_rect(const EvsRenderer *self, int *x, int *y, int *w, int *h)
+{
+    *x = self->paste_x0, *y = self->paste_y0;
+    *w = self->paste_x1 - self->paste_x0, *h = self->paste_y1 - self->paste_y0;
+}
+
+int evs_renderer_frame_update(EvsRenderer *self, const EvsImage *canon, EvsImage *frame,
+                              int has_bg)
+{
     const EvsModel *m = self->m;
     if (!self->frame_bg)
         return evs_fail(EVS_ERR_FORMAT, "synth",
@@ -596,7 +615,9 @@ int evs_renderer_frame(EvsRenderer *self, const EvsImage *canon, EvsImage *frame
                         m->src_height);
     if (frame->fmt != EVS_PIX_RGB24)
         return evs_fail(EVS_ERR_INVAL, "synth", "frame must be RGB24");
-    for (int y = 0; y < frame->height; y++)
+    /* the paste rewrites every pixel it touches, so a frame that already
+     * holds an output of this renderer keeps the right background */
+    for (int y = 0; !has_bg && y < frame->height; y++)
         memcpy(EVS_IMG_ROW(frame, y), EVS_IMG_ROW(self->frame_bg, y), (size_t)frame->width * 3);
     const float *cf = (const float *)canon->data;
     size_t cstride = canon->stride / sizeof(float);

@@ -47,6 +47,15 @@ void evs_renderer_forget(EvsRenderer *self);
  *  @param frame RGB24 of src_width x src_height, overwritten
  *  @return 0 or a negative code. */
 int evs_renderer_frame(EvsRenderer *self, const EvsImage *canon, EvsImage *frame);
+/** evs_renderer_frame into a frame that already holds one of this
+ *  renderer's full frames (@p has_bg = 1): only the pasted face pixels are
+ *  written, the background copy is skipped. @p has_bg = 0 is
+ *  evs_renderer_frame. */
+int evs_renderer_frame_update(EvsRenderer *self, const EvsImage *canon, EvsImage *frame,
+                              int has_bg);
+/** The rectangle of the full frame evs_renderer_frame writes the face into
+ *  (outside it every frame is the background). */
+void evs_renderer_frame_rect(const EvsRenderer *self, int *x, int *y, int *w, int *h);
 /** Paste the mouth region of a canonical face into a video frame through
  *  the tracked warp @p w (--onto), with the feathered mouth mask.
  *  @param frame RGB24 or RGBF, modified in place @return 0 or a negative code. */
