@@ -171,9 +171,16 @@ void evs_opts_help(const EvsCommandSpec *spec, FILE *out)
         else
             snprintf(left, sizeof(left), "    --%s%s%s", o->name, *mv ? " " : "", mv);
         fprintf(out, "  %-28s %s", left, o->help ? o->help : "");
-        if ((o->type == EVS_OPT_INT || o->type == EVS_OPT_DOUBLE) && o->min < o->max)
+        if (o->type == EVS_OPT_INT && o->min < o->max)
+            fprintf(out, " [%.0f..%.0f]", o->min, o->max);
+        else if (o->type == EVS_OPT_DOUBLE && o->min < o->max)
             fprintf(out, " [%g..%g]", o->min, o->max);
-        if (o->type == EVS_OPT_INT && o->dest)
+        /* a help text that states its default (often "auto", stored as 0)
+         * is not contradicted by the raw value */
+        int says = o->help && strstr(o->help, "default") != NULL;
+        if (says)
+            ;
+        else if (o->type == EVS_OPT_INT && o->dest)
             fprintf(out, " (default %d)", *(int *)o->dest);
         else if (o->type == EVS_OPT_DOUBLE && o->dest)
             fprintf(out, " (default %g)", *(double *)o->dest);
