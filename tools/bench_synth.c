@@ -189,6 +189,11 @@ static int bench_scale(int argc, char **argv)
            "same units, whole chain (a=0/.5/1) | same unit given the exact previous one "
            "(a=0/.5/1) |\n");
     printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
+    struct {
+        int n, nu, same;
+        double build, cpu, sent;
+    } trow[16];
+    int ntrow = 0;
     for (int si = 0; si < ns; si++) {
         int n = sizes[si];
         Cloud c;
@@ -265,6 +270,31 @@ static int bench_scale(int argc, char **argv)
                sagree);
         printf("|  | CPU s: |  | %.3f |  |  | %.4f (mean) |  |  |  |  |\n", cb, cs);
         fflush(stdout);
+        /* the unit-pair table (evs_geotable_new, what evs_synth_new builds up
+         * to EVS_SYNTH_TABLE_BYTES) on the same graph: build cost, size, and
+         * sentences answered by lookup */
+        int nu = c.off[c.ncls];
+        if ((size_t)nu * nu * sizeof(double) <= EVS_SYNTH_TABLE_BYTES) {
+            EvsGeoTable *t = NULL;
+            double w0 = now(), c0 = cpu_now();
+            if (evs_geotable_new(&t, gk, c.cand, nu, 2, NULL) < 0)
+                return fprintf(stderr, "bench_synth: %s\n", evs_error_message()), 1;
+            trow[ntrow].n = n, trow[ntrow].nu = nu;
+            trow[ntrow].build = now() - w0, trow[ntrow].cpu = cpu_now() - c0;
+            EvsSelectCache *ct = NULL;
+            evs_select_cache_new(&ct, c.ncls);
+            evs_select_cache_set_table(ct, t);
+            int ut[64];
+            double tt[5];
+            for (int r = 0; r < 5; r++)
+                tt[r] = sentence_time(gk, ct, &c, cls, st, en, nph, 0.5, ut);
+            sentence_time(gk, ck, &c, cls, st, en, nph, 0.5, uk);
+            trow[ntrow].sent = median(tt, 5);
+            trow[ntrow].same = !memcmp(ut, uk, sizeof(int) * nph);
+            ntrow++;
+            evs_select_cache_free(&ct);
+            evs_geotable_free(&t);
+        }
         evs_geograph_free(&gk);
         evs_geograph_free(&gd);
         evs_select_cache_free(&ck);
@@ -272,6 +302,14 @@ static int bench_scale(int argc, char **argv)
         free(clip);
         cloud_free(&c);
     }
+    printf("\nunit-pair table (2 threads), where it fits in %zu MB:\n",
+           EVS_SYNTH_TABLE_BYTES >> 20);
+    printf("| N frames | units | table build s (CPU s) | table MB | next 3-s sentences s, "
+           "with the table | same units as Dijkstra |\n|---|---|---|---|---|---|\n");
+    for (int k = 0; k < ntrow; k++)
+        printf("| %d | %d | %.3f (%.3f) | %.1f | %.4f | %s |\n", trow[k].n, trow[k].nu,
+               trow[k].build, trow[k].cpu, (double)trow[k].nu * trow[k].nu * 8 / 1048576.0,
+               trow[k].sent, trow[k].same ? "yes" : "NO");
     printf("peak RSS %ld MB\n", peak_rss_mb());
     return 0;
 }
