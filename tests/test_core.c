@@ -3,7 +3,9 @@
 #include "check.h"
 #include "evs_core.h"
 
+#include <fcntl.h>
 #include <sys/stat.h>
+#include <time.h>
 #include <unistd.h>
 
 static int flag, num = 7;
@@ -203,8 +205,47 @@ static void test_draw(void)
     evs_image_free(&im);
 }
 
+/* The cache bound: least recently used matching files go first, others
+ * never; a touched file counts as just used. */
+static void test_cache_prune(void)
+{
+    char dir[] = "/tmp/evs-test-cache-XXXXXX";
+    EVS_CHECK(mkdtemp(dir) != NULL);
+    const char *names[] = {"geo-a.bin", "gtab-b.bin", "geo-c.bin", "other.bin", "gtab-d.bin"};
+    const time_t when[] = {1000, 2000, 3000, 100, 4000};
+    char path[512];
+    for (int i = 0; i < 5; i++) {
+        snprintf(path, sizeof(path), "%s/%s", dir, names[i]);
+        FILE *f = fopen(path, "wb");
+        for (int k = 0; f && k < 1000; k++)
+            fputc(k, f);
+        if (f)
+            fclose(f);
+        struct timespec ts[2] = {{when[i], 0}, {when[i], 0}};
+        EVS_CHECK(utimensat(AT_FDCWD, path, ts, 0) == 0);
+    }
+    snprintf(path, sizeof(path), "%s/geo-a.bin", dir);
+    evs_cache_touch(path); /* now the newest */
+    const char *const mine[] = {"geo-", "gtab-", NULL};
+    EVS_CHECK(evs_cache_prune(dir, mine, 4000) == 0); /* 4 x 1000 bytes: fits */
+    EVS_CHECK(evs_cache_prune(dir, mine, 2500) == 2); /* gtab-b, then geo-c */
+    int left[5];
+    for (int i = 0; i < 5; i++) {
+        snprintf(path, sizeof(path), "%s/%s", dir, names[i]);
+        left[i] = access(path, F_OK) == 0;
+    }
+    EVS_CHECK(left[0] && !left[1] && !left[2] && left[3] && left[4]);
+    EVS_CHECK(evs_cache_prune("/nonexistent/evs", mine, 0) == 0);
+    for (int i = 0; i < 5; i++) {
+        snprintf(path, sizeof(path), "%s/%s", dir, names[i]);
+        unlink(path);
+    }
+    rmdir(dir);
+}
+
 int main(void)
 {
+    test_cache_prune();
     test_options();
     test_errors();
     test_atomic();

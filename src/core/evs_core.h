@@ -197,6 +197,15 @@ int evs_atomic_commit(EvsAtomic **self);
 /** Delete the temporary and free the handle; safe on NULL. */
 void evs_atomic_abort(EvsAtomic **self);
 
+/** Bound a cache folder: while the regular files in @p dir whose names
+ *  start with one of @p prefixes (NULL-terminated) take more than
+ *  @p max_bytes, delete the one used least recently (latest of access and
+ *  modification time; evs_cache_touch marks a use). Never fails.
+ *  @return the number of files deleted. */
+int evs_cache_prune(const char *dir, const char *const *prefixes, size_t max_bytes);
+/** Mark a cache file as just used (its times set to now); errors ignored. */
+void evs_cache_touch(const char *path);
+
 /* ------------------------------------------------------- plug-in modules */
 
 /* A shared object opened on first use (the C++ adapters), so that commands

@@ -2,6 +2,7 @@
  * lookup in models/, and whole-file reads. */
 #include "evs_core.h"
 
+#include <dirent.h>
 #include <fcntl.h>
 #include <limits.h>
 #include <pthread.h>
@@ -9,6 +10,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <time.h>
 #include <unistd.h>
 
 struct EvsAtomic {
@@ -184,4 +186,73 @@ int evs_file_read(const char *path, const char *domain, char **data, size_t *siz
     if (size)
         *size = len;
     return 0;
+}
+
+typedef struct CacheFile {
+    char name[256];
+    size_t bytes;
+    time_t used;
+} CacheFile;
+
+static int cmp_used(const void *a, const void *b)
+{
+    const CacheFile *x = a, *y = b;
+    if (x->used != y->used)
+        return x->used < y->used ? -1 : 1;
+    return strcmp(x->name, y->name);
+}
+
+void evs_cache_touch(const char *path)
+{
+    (void)utimensat(AT_FDCWD, path, NULL, 0);
+}
+
+static int has_prefix(const char *name, const char *const *prefixes)
+{
+    for (int i = 0; prefixes && prefixes[i]; i++)
+        if (!strncmp(name, prefixes[i], strlen(prefixes[i])))
+            return 1;
+    return 0;
+}
+
+int evs_cache_prune(const char *dir, const char *const *prefixes, size_t max_bytes)
+{
+    DIR *d = opendir(dir);
+    if (!d)
+        return 0;
+    CacheFile *v = NULL;
+    size_t n = 0, cap = 0, total = 0;
+    struct dirent *e;
+    while ((e = readdir(d))) {
+        char path[PATH_MAX];
+        struct stat st;
+        if (!has_prefix(e->d_name, prefixes) || strlen(e->d_name) >= sizeof(v->name))
+            continue;
+        snprintf(path, sizeof(path), "%s/%s", dir, e->d_name);
+        if (stat(path, &st) != 0 || !S_ISREG(st.st_mode))
+            continue;
+        if (n == cap) {
+            CacheFile *nv = realloc(v, sizeof(*v) * (cap = cap ? 2 * cap : 32));
+            if (!nv)
+                break;
+            v = nv;
+        }
+        snprintf(v[n].name, sizeof(v[n].name), "%s", e->d_name);
+        v[n].bytes = (size_t)st.st_size;
+        v[n].used = st.st_atime > st.st_mtime ? st.st_atime : st.st_mtime;
+        total += v[n++].bytes;
+    }
+    closedir(d);
+    int removed = 0;
+    if (total > max_bytes && n > 0) {
+        qsort(v, n, sizeof(*v), cmp_used);
+        for (size_t i = 0; i < n && total > max_bytes; i++) {
+            char path[PATH_MAX];
+            snprintf(path, sizeof(path), "%s/%s", dir, v[i].name);
+            if (unlink(path) == 0)
+                total -= v[i].bytes, removed++;
+        }
+    }
+    free(v);
+    return removed;
 }

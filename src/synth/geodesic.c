@@ -370,6 +370,19 @@ end:
  * exactly is ignored and rebuilt. */
 #define CACHE_MAGIC "EVSGEO01"
 
+/* The cache folder is bounded: every model built adds a graph and a table,
+ * so after a save the least recently used files go beyond this size. */
+#define CACHE_MAX_BYTES ((size_t)1 << 30)
+
+static void prune(const char *dir)
+{
+    static const char *const mine[] = {"geo-", "gtab-", NULL};
+    int k = evs_cache_prune(dir, mine, CACHE_MAX_BYTES);
+    if (k > 0)
+        evs_verbose("synth: removed %d old cache files from %s (over %zu MB)\n", k, dir,
+                    CACHE_MAX_BYTES >> 20);
+}
+
 static uint64_t fnv(uint64_t h, const void *p, size_t n)
 {
     const unsigned char *b = p;
@@ -432,6 +445,7 @@ static int cache_load(EvsGeoGraph *g, const char *dir)
         return -1;
     }
     evs_verbose("synth: geodesic graph from cache %s\n", path);
+    evs_cache_touch(path);
     return 0;
 }
 
@@ -465,6 +479,7 @@ static void cache_save(const EvsGeoGraph *g, const char *dir)
     else
         evs_atomic_abort(&a);
     evs_error_clear();
+    prune(dir);
 }
 
 /* ---------------------------------------------------------------- API */
@@ -881,6 +896,7 @@ static int table_load(EvsGeoTable *t, const char *path, uint64_t key)
     t->d = (double *)(void *)(b + TABLE_HEADER);
     t->map = map, t->map_len = len;
     evs_verbose("synth: unit distance table from cache %s\n", path);
+    evs_cache_touch(path);
     return 0;
 }
 
@@ -907,6 +923,7 @@ static void table_save(const EvsGeoTable *t, const char *dir, const char *path, 
     else
         evs_atomic_abort(&a);
     evs_error_clear();
+    prune(dir);
 }
 
 int evs_geotable_new(EvsGeoTable **out, const EvsGeoGraph *g, const int *nodes, int m,
