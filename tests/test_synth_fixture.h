@@ -277,4 +277,24 @@ static inline EvsModel *fixture_model(int nclips, int frames_per_clip, int rank,
     return m;
 }
 
+
+/* A sentence spoken like recording c of model m: its phones in order, each
+ * lasting dmin + drange * U(0,1) seconds (seeded). */
+static inline EvsLabels *fx_sentence_of(const EvsModel *m, int c, double dmin, double drange)
+{
+    EvsLabels *l = NULL;
+    if (evs_labels_new(&l) < 0)
+        return NULL;
+    strcpy(l->phoneset, "arpabet");
+    l->level = EVS_LEVEL_PHONE;
+    double t = 0;
+    for (int g = 0; g < m->nsegments; g++)
+        if (m->segments[g].clip == c) {
+            double d = dmin + drange * fx_urand();
+            evs_labels_add(l, t, t + d, m->phone_names[m->segments[g].phone], l->n + 1);
+            t += d;
+        }
+    return l;
+}
+
 #endif

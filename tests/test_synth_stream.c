@@ -10,19 +10,7 @@
 /* a sentence spoken like recording c of the model, seeded durations */
 static EvsLabels *sentence_of(const EvsModel *m, int c)
 {
-    EvsLabels *l = NULL;
-    if (evs_labels_new(&l) < 0)
-        return NULL;
-    strcpy(l->phoneset, "arpabet");
-    l->level = EVS_LEVEL_PHONE;
-    double t = 0;
-    for (int g = 0; g < m->nsegments; g++)
-        if (m->segments[g].clip == c) {
-            double d = 0.04 + 0.2 * fx_urand();
-            evs_labels_add(l, t, t + d, m->phone_names[m->segments[g].phone], l->n + 1);
-            t += d;
-        }
-    return l;
+    return fx_sentence_of(m, c, 0.04, 0.2);
 }
 
 static int same_traj(const EvsTrajPoint *a, const EvsTrajPoint *b, int n)

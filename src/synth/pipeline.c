@@ -1149,6 +1149,17 @@ end:
     return rc;
 }
 
+static int check_opts(const EvsSynthOpts *o)
+{
+    if (!(o->alpha >= 0 && o->alpha <= 1))
+        return evs_fail(EVS_ERR_RANGE, "synth", "alpha %g is outside [0, 1]", o->alpha);
+    if (!o->output && !o->frames_dir)
+        return evs_fail(EVS_ERR_USAGE, "synth", "no output: give -o OUT.mp4 or --frames DIR");
+    if (!o->labels && !o->phones)
+        return evs_fail(EVS_ERR_USAGE, "synth", "no labels");
+    return 0;
+}
+
 /* One sentence with a loaded model and its synthesiser. */
 static int run_one(const EvsSynthOpts *o, const EvsModel *m, EvsSynth *s, double *seconds)
 {
@@ -1167,12 +1178,8 @@ static int run_one(const EvsSynthOpts *o, const EvsModel *m, EvsSynth *s, double
     FrameDir fd = {{0}, {0}, 0};
     const EvsLabels *phones = o->phones;
 
-    if (!(o->alpha >= 0 && o->alpha <= 1))
-        return evs_fail(EVS_ERR_RANGE, "synth", "alpha %g is outside [0, 1]", o->alpha);
-    if (!o->output && !o->frames_dir)
-        return evs_fail(EVS_ERR_USAGE, "synth", "no output: give -o OUT.mp4 or --frames DIR");
-    if (!o->labels && !o->phones)
-        return evs_fail(EVS_ERR_USAGE, "synth", "no labels");
+    if ((rc = check_opts(o)) < 0)
+        return rc;
     double t_start = evs_seconds(), t_plan;
     if (o->labels) {
         if ((rc = evs_labels_load(o->labels, NULL, &lab)) < 0)
@@ -1365,17 +1372,6 @@ end:
     evs_labels_free(&lab);
     free(pcm);
     return rc;
-}
-
-static int check_opts(const EvsSynthOpts *o)
-{
-    if (!(o->alpha >= 0 && o->alpha <= 1))
-        return evs_fail(EVS_ERR_RANGE, "synth", "alpha %g is outside [0, 1]", o->alpha);
-    if (!o->output && !o->frames_dir)
-        return evs_fail(EVS_ERR_USAGE, "synth", "no output: give -o OUT.mp4 or --frames DIR");
-    if (!o->labels && !o->phones)
-        return evs_fail(EVS_ERR_USAGE, "synth", "no labels");
-    return 0;
 }
 
 /* model and synthesiser, timed for -v */
