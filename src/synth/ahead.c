@@ -8,10 +8,16 @@
 #include <stdlib.h>
 #include <string.h>
 
+/* Frames rendered ahead of the encoder. Two would do if both sides took
+ * the same time for every frame; they do not, and with only two each side
+ * waited for the other about once a frame (futex wake-ups were 2 % of the
+ * run's CPU). */
+#define SLOTS 6
+
 struct EvsRenderAhead {
     EvsSynth *s;
     EvsSynthPlan *plan; /* planned here, just ahead of rendering */
-    EvsImage *canon, *frame[2];
+    EvsImage *canon, *frame[SLOTS];
     pthread_mutex_t mu;
     pthread_cond_t cv;
     pthread_t th;
@@ -26,7 +32,7 @@ static void *ahead_main(void *arg)
     EvsRenderer *r = evs_synth_renderer(a->s);
     for (int f = 0; f < a->plan->nframes; f++) {
         pthread_mutex_lock(&a->mu);
-        while (!a->stop && f - a->used >= 2)
+        while (!a->stop && f - a->used >= SLOTS)
             pthread_cond_wait(&a->cv, &a->mu);
         int stop = a->stop;
         pthread_mutex_unlock(&a->mu);
@@ -39,7 +45,7 @@ static void *ahead_main(void *arg)
             rc = evs_synth_render(a->s, a->plan, f, a->canon);
         /* from its second use a buffer holds a frame: only the face changes */
         if (rc >= 0)
-            rc = evs_renderer_frame_update(r, a->canon, a->frame[f % 2], f >= 2);
+            rc = evs_renderer_frame_update(r, a->canon, a->frame[f % SLOTS], f >= SLOTS);
         pthread_mutex_lock(&a->mu);
         if (rc < 0) {
             const char *m = evs_error_message();
@@ -71,8 +77,8 @@ void evs__ahead_free(EvsRenderAhead **self)
     pthread_mutex_destroy(&a->mu);
     pthread_cond_destroy(&a->cv);
     evs_image_free(&a->canon);
-    evs_image_free(&a->frame[0]);
-    evs_image_free(&a->frame[1]);
+    for (int k = 0; k < SLOTS; k++)
+        evs_image_free(&a->frame[k]);
     free(a);
     *self = NULL;
 }
@@ -89,10 +95,11 @@ int evs__ahead_new(EvsRenderAhead **out, EvsSynth *synth, const EvsModel *m,
     pthread_cond_init(&a->cv, NULL);
     a->s = synth;
     a->plan = plan;
-    if ((rc = evs_image_alloc(&a->canon, m->width, m->height, EVS_PIX_RGBF)) < 0 ||
-        (rc = evs_image_alloc(&a->frame[0], m->src_width, m->src_height, EVS_PIX_RGB24)) < 0 ||
-        (rc = evs_image_alloc(&a->frame[1], m->src_width, m->src_height, EVS_PIX_RGB24)) < 0)
+    if ((rc = evs_image_alloc(&a->canon, m->width, m->height, EVS_PIX_RGBF)) < 0)
         goto end;
+    for (int k = 0; k < SLOTS; k++)
+        if ((rc = evs_image_alloc(&a->frame[k], m->src_width, m->src_height, EVS_PIX_RGB24)) < 0)
+            goto end;
     if ((rc = pthread_create(&a->th, NULL, ahead_main, a)) != 0) {
         rc = evs_fail(EVS_ERROR(rc), "synth", "cannot start the render thread");
         goto end;
@@ -124,7 +131,7 @@ int evs__ahead_get(EvsRenderAhead *self, int f, const EvsImage **frame)
         }
         return evs_fail(rc, dom, "%s", rest);
     }
-    *frame = a->frame[f % 2];
+    *frame = a->frame[f % SLOTS];
     return 0;
 }
 

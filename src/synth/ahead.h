@@ -25,7 +25,7 @@ typedef struct EvsRenderAhead EvsRenderAhead;
  *  phone just before its frames. @return 0 or < 0. */
 int evs__ahead_new(EvsRenderAhead **out, EvsSynth *synth, const EvsModel *model,
                    EvsSynthPlan *plan);
-/** Wait for frame @p f (frames in order, each released before f + 2 is
+/** Wait for frame @p f (frames in order, each released before the next
  *  asked for). @return 0, or the render thread's error, its message
  *  recorded in this thread. */
 int evs__ahead_get(EvsRenderAhead *self, int f, const EvsImage **frame);
