@@ -1,7 +1,9 @@
 /* Tests for src/eval against known values: SSIM (identity, closed forms for
  * constant images and a single 11x11 window, a brute-force reference), RMSE
  * and PSNR, DTW on hand-worked sequences and exhaustive path search,
- * Spearman with ties, Pearson of (anti)correlated data, GV ratio, line fit. */
+ * Spearman with ties, Pearson of (anti)correlated data, GV ratio, line fit;
+ * the mouth-detail measures (gradient energy of a ramp, blur lowers it; the
+ * dark fraction of a known dark block). */
 #include <math.h>
 #include <stdint.h>
 
@@ -517,8 +519,73 @@ static void test_wilcoxon(void)
     evs_error_clear();
 }
 
+/* Sharpness: a luma ramp of slope s has gradient energy s^2 exactly; a
+ * blur (3-tap box, rows and columns) lowers the energy of noise; a constant
+ * image has none. Dark fraction: a block of known area. */
+static void test_detail(void)
+{
+    EvsImage *ramp = img_const(16, 12, EVS_PIX_RGBF, 0), *mask = img_const(16, 12, EVS_PIX_GRAYF, 1);
+    for (int y = 0; y < 12; y++)
+        for (int x = 0; x < 16; x++)
+            for (int c = 0; c < 3; c++)
+                EVS_IMG_F(ramp, x, y, c) = 0.1f + 0.02f * x;
+    double e = -1;
+    EVS_CHECK(evs_eval_image_sharpness(ramp, mask, &e) == 0);
+    EVS_CHECK_NEAR(e, 0.02 * 0.02, 1e-8);
+    EvsImage *flat = img_const(16, 12, EVS_PIX_RGB24, 0.5);
+    EVS_CHECK(evs_eval_image_sharpness(flat, NULL, &e) == 0 && e == 0);
+
+    EvsImage *noise = img_rand(32, 32, EVS_PIX_RGBF), *blur = img_const(32, 32, EVS_PIX_RGBF, 0);
+    for (int y = 0; y < 32; y++)
+        for (int x = 0; x < 32; x++)
+            for (int c = 0; c < 3; c++) {
+                double s = 0;
+                for (int dy = -1; dy <= 1; dy++)
+                    for (int dx = -1; dx <= 1; dx++) {
+                        int xx = x + dx < 0 ? 0 : x + dx > 31 ? 31 : x + dx;
+                        int yy = y + dy < 0 ? 0 : y + dy > 31 ? 31 : y + dy;
+                        s += EVS_IMG_F(noise, xx, yy, c);
+                    }
+                EVS_IMG_F(blur, x, y, c) = (float)(s / 9);
+            }
+    double es = 0, eb = 0;
+    EVS_CHECK(evs_eval_image_sharpness(noise, NULL, &es) == 0);
+    EVS_CHECK(evs_eval_image_sharpness(blur, NULL, &eb) == 0);
+    EVS_CHECK_MSG(eb < 0.3 * es, "blurred %g, sharp %g", eb, es);
+
+    /* 20x20 at luma 0.8 with a 5x4 block at 0.1: mean 0.765, threshold
+     * 0.6 * 0.765 = 0.459, so exactly the block is dark */
+    EvsImage *face = img_const(20, 20, EVS_PIX_RGB24, 0.8), *m2 = img_const(20, 20, EVS_PIX_GRAYF, 1);
+    for (int y = 8; y < 12; y++)
+        for (int x = 6; x < 11; x++)
+            for (int c = 0; c < 3; c++)
+                EVS_IMG_U8(face, x, y, c) = (uint8_t)lround(0.1 * 255);
+    double d = -1;
+    EVS_CHECK(evs_eval_image_dark(face, NULL, 0.6, &d) == 0);
+    EVS_CHECK_NEAR(d, 20.0 / 400, 1e-12);
+    /* a mask over the 8 left columns holds 8 of the block's 20 pixels */
+    for (int y = 0; y < 20; y++)
+        for (int x = 8; x < 20; x++)
+            EVS_IMG_F(m2, x, y, 0) = 0;
+    EVS_CHECK(evs_eval_image_dark(face, m2, 0.6, &d) == 0);
+    EVS_CHECK_NEAR(d, 8.0 / 160, 1e-12);
+    EVS_CHECK(evs_eval_image_dark(face, NULL, 0.05, &d) == 0 && d == 0);
+    /* bad input: no pixels, threshold outside (0, 1], a 1-pixel image */
+    EvsImage *none = img_const(20, 20, EVS_PIX_GRAYF, 0), *dot = img_const(1, 1, EVS_PIX_RGBF, 0);
+    EVS_CHECK(evs_eval_image_dark(face, none, 0.6, &d) == EVS_ERR_INVAL && isnan(d));
+    EVS_CHECK(evs_eval_image_dark(face, NULL, 0, &d) == EVS_ERR_INVAL);
+    EVS_CHECK(evs_eval_image_sharpness(face, none, &e) == EVS_ERR_INVAL && isnan(e));
+    EVS_CHECK(evs_eval_image_sharpness(dot, NULL, &e) == EVS_ERR_INVAL);
+    EVS_CHECK(evs_eval_image_sharpness(face, mask, &e) == EVS_ERR_INVAL); /* sizes differ */
+    evs_error_clear();
+    evs_image_free(&ramp), evs_image_free(&mask), evs_image_free(&flat);
+    evs_image_free(&noise), evs_image_free(&blur), evs_image_free(&face);
+    evs_image_free(&m2), evs_image_free(&none), evs_image_free(&dot);
+}
+
 int main(void)
 {
+    test_detail();
     test_ssim();
     test_masked();
     test_dtw();

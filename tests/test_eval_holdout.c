@@ -34,7 +34,9 @@ static const char *sys_fields[] = {"mouth_rmse",
                                    "coef_rmse_centred",
                                    "mis_coef_rmse_centred",
                                    "lipsync_ratio_centred",
-                                   "coef_r_centred"};
+                                   "coef_r_centred",
+                                   "mouth_sharp",
+                                   "mouth_dark"};
 #define NSF ((int)(sizeof(sys_fields) / sizeof(sys_fields[0])))
 
 static int is_num(const json_t *o, const char *k)
@@ -130,15 +132,33 @@ int main(void)
             }
             json_t *real = json_object_get(c, "real");
             EVS_CHECK(is_num(real, "path_per_s") && is_num(real, "diff_energy") &&
-                      is_num(real, "nn_dist") && is_num(real, "residual"));
+                      is_num(real, "nn_dist") && is_num(real, "residual") &&
+                      is_num(real, "lip_sharpness") && is_num(real, "mouth_dark"));
             json_t *ss = json_object_get(c, "systems");
-            EVS_CHECK(json_object_size(ss) == 9);
+            EVS_CHECK(json_object_size(ss) == 10);
+            /* the oracle (the clip's own frames projected on the model) is
+             * the model's limit: no system comes as close to the real mouth */
+            json_t *orc = json_object_get(c, "oracle");
+            EVS_CHECK(is_num(orc, "mouth_psnr") && is_num(orc, "mouth_ssim") &&
+                      is_num(orc, "mouth_sharp") && is_num(orc, "mouth_dark"));
+            double op = json_number_value(json_object_get(orc, "mouth_psnr"));
+            const char *key;
+            json_t *sv;
+            json_object_foreach(ss, key, sv)
+            {
+                double p = json_number_value(json_object_get(sv, "mouth_psnr"));
+                EVS_CHECK_MSG(op > p, "oracle mouth PSNR %.2f, %s %.2f", op, key, p);
+                double sh = json_number_value(json_object_get(sv, "mouth_sharp"));
+                EVS_CHECK_MSG(sh > 0.2 && sh < 2, "%s: lip sharpness ratio %g", key, sh);
+            }
         }
         json_t *sys = json_object_get(root, "systems");
-        /* 3 alphas + VWS, linear, PWB, mean-viseme and the two ablations */
-        EVS_CHECK(json_array_size(sys) == 9);
+        /* 3 alphas + VWS, linear, PWB, mean-viseme, the two ablations and
+         * the nearest-node diagnostic */
+        EVS_CHECK(json_array_size(sys) == 10);
         static const char *names[] = {"VWS",         "linear",         "PWB",
-                                      "mean-viseme", "raw appearance", "no context"};
+                                      "mean-viseme", "raw appearance", "no context",
+                                      "nearest node"};
         for (size_t s = 0; s < json_array_size(sys); s++) {
             json_t *o2 = json_array_get(sys, s);
             for (int k = 0; k < NSF; k++)

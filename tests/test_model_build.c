@@ -90,6 +90,7 @@ int main(void)
     EvsBuildOpts o;
     evs_build_opts_default(&o);
     EvsModel *big = NULL, *small = NULL;
+    o.mouth_rank = 0; /* every region at o.rank */
     o.rank = 16;
     int rc = evs_model_build(videos, 2, &o, &big);
     EVS_CHECK_MSG(rc == 0, "build K=16: %s", evs_error_message() ? evs_error_message() : "");

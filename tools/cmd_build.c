@@ -17,7 +17,10 @@ static int run(int argc, char **argv)
          "label file, or directory of label files matched to videos by base name "
          "(phone level, or word level such as GRID .align, aligned first)",
          0, 0},
-        {"rank", 'k', EVS_OPT_INT, &o.rank, "K", "eigenspace rank per region (default 20)", 1, 512},
+        {"rank", 'k', EVS_OPT_INT, &o.rank, "K",
+         "eigenspace rank of every region but the mouth (default 20)", 1, 512},
+        {"mouth-rank", 0, EVS_OPT_INT, &o.mouth_rank, "K",
+         "eigenspace rank of the mouth region (default 60; 0: the same as --rank)", 0, 512},
         {"regions", 0, EVS_OPT_STRING, &o.regions, "SPEC",
          "region template (.tsv, or a name in models/regions/) or a directory of "
          "<region>.png masks at the canonical frame size (default: default)",
@@ -59,8 +62,9 @@ static int run(int argc, char **argv)
         goto end;
     if ((rc = evs_model_save(m, out)) < 0)
         goto end;
-    evs_info("%s: %d videos, %d frames kept, %d lost, %d units; K = %d\n", out, m->nclips,
-             m->nframes, m->lost_frames, m->nunits, m->regions[m->mouth].rank);
+    evs_info("%s: %d videos, %d frames kept, %d lost, %d units; K = %d, mouth K = %d\n", out,
+             m->nclips, m->nframes, m->lost_frames, m->nunits, m->regions[0].rank,
+             m->regions[m->mouth].rank);
 end:
     evs_model_free(&m);
     free(pos);

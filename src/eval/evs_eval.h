@@ -42,6 +42,20 @@ int evs_eval_image_psnr(const EvsImage *a, const EvsImage *b, const EvsImage *ma
  *  empty over the valid area). */
 int evs_eval_image_ssim(const EvsImage *a, const EvsImage *b, const EvsImage *mask, double *ssim);
 
+/** Sharpness: mean squared luma gradient (forward differences, Rec. 601
+ *  luma in [0,1]) weighted by the mask at each pixel; a blurred image has
+ *  less. Compare images of one scene (real vs synthesised mouths).
+ *  @param energy out. @return 0 or EVS_ERR_INVAL (smaller than 2x2, empty
+ *  mask, NaN). */
+int evs_eval_image_sharpness(const EvsImage *a, const EvsImage *mask, double *energy);
+
+/** Mouth opening proxy: the fraction of the mask's weight whose luma is
+ *  below @p rel times the mask's weighted mean luma (the dark mouth
+ *  interior; skin and lips are well above it, so a lighting change moves
+ *  the threshold with the image). @param rel in (0, 1] @param frac out in
+ *  [0, 1]. @return 0 or EVS_ERR_INVAL. */
+int evs_eval_image_dark(const EvsImage *a, const EvsImage *mask, double rel, double *frac);
+
 /** Root mean squared difference of two vectors of @p n values.
  *  @return the RMSE (0 when n == 0). */
 double evs_eval_rmse(const double *a, const double *b, size_t n);
@@ -159,7 +173,7 @@ int evs_eval_run(const char *model, const char *const *videos, int nvideos,
                  const EvsEvalOpts *o);
 
 /* Shared between holdout.c (scoring) and report.c (output). */
-#define EVS_EVAL_NSYS_MAX (EVS_EVAL_MAX_ALPHAS + 6)
+#define EVS_EVAL_NSYS_MAX (EVS_EVAL_MAX_ALPHAS + 7)
 
 /** Per clip and system scores (means over the clip's registered frames). */
 typedef struct EvsEvalScore {
@@ -171,6 +185,10 @@ typedef struct EvsEvalScore {
     double mis_coef_rmse_centred;
     double path_per_s, diff_energy;       /* emphasis: motion energy */
     double nn_dist, residual;             /* photorealism */
+    /* mouth detail, in the lip box (the mouth mask around the lips): luma
+     * gradient energy over the real frame's (1 = as crisp as the real
+     * mouth), and the dark (open mouth) fraction of the lip box */
+    double mouth_sharp, mouth_dark;
 } EvsEvalScore;
 
 typedef struct EvsEvalJump {
@@ -190,6 +208,11 @@ typedef struct EvsEvalClip {
     EvsEvalScore s[EVS_EVAL_NSYS_MAX];
     /* real reference levels */
     double real_path_per_s, real_diff_energy, real_nn_dist, real_residual;
+    double real_sharp, real_dark; /* lip-box gradient energy and dark fraction */
+    /* the model's limit: the clip's own registered frames projected on the
+     * model's bases (every region, eq. 3) and rendered like a system; the
+     * image fields and mouth_sharp, mouth_dark are set, the rest is NaN */
+    EvsEvalScore oracle;
     /* clip also in the model: registered mouth coefficients against the
      * model's stored ones for the same frames (RMSE, Pearson r of coef 1) */
     int in_model;

@@ -27,8 +27,16 @@
 #define RESID_EVERY 5
 /* A clip with more lost frames than this fraction is not scored. */
 #define MAX_LOST_FRACTION 0.5
+/* The lip box, in face-box units (u across, v down from the detector box's
+ * top): the part of the mouth mask that shows lips, teeth and the mouth
+ * opening. The mouth region also holds jaw and chin, whose smooth skin
+ * would dilute the detail measures. Checked on GRID s1 registered frames. */
+static const double LIP_BOX[4] = {0.28, 0.72, 0.69, 0.97};
+/* Dark (open mouth) pixels: luma below this fraction of the lip box's mean
+ * luma. The GRID s1 mouth interior is under half the skin's luma. */
+#define DARK_REL 0.6
 
-enum { SYS_VWS, SYS_LINEAR, SYS_PWB, SYS_MEANVIS, SYS_RAW, SYS_NOCTX, NBASE };
+enum { SYS_VWS, SYS_LINEAR, SYS_PWB, SYS_MEANVIS, SYS_RAW, SYS_NOCTX, SYS_SNAP, NBASE };
 
 void evs_eval_opts_default(EvsEvalOpts *o)
 {
@@ -431,7 +439,7 @@ typedef struct Ctx {
     /* training mouth vectors for the nearest-neighbour distance, as doubles:
      * appearance-normalised (every system but one) and raw */
     double *train_norm, *train_raw;
-    EvsImage *mouth_mask, *face_mask;
+    EvsImage *mouth_mask, *face_mask, *lip_mask;
     float *class_mean; /* mouth rank x nvisemes */
     int *class_n;
     float **coef; /* per region, for the mean-viseme renders */
@@ -459,7 +467,7 @@ static EvsSynth *sys_synth(const Ctx *x, int nalpha, int sys, double *alpha)
     case SYS_NOCTX:
         return x->noctx;
     default:
-        return x->full; /* mean-viseme keeps the full plan for the other regions */
+        return x->full; /* mean-viseme and nearest node keep the full plan */
     }
 }
 
@@ -592,6 +600,14 @@ static int plan_for(Ctx *x, int sys, int nalpha, const EvsLabels *ph, int nframe
     int rc = evs_synth_plan_new(sy, ph, alpha, x->m->fps > 0 ? x->m->fps : 25, nframes, p);
     if (rc < 0)
         return rc;
+    /* a diagnostic: each frame shows the nearer of its two path nodes, so
+     * what blending neighbours costs in detail can be told apart (the
+     * mouth coefficients are recomputed from the trajectory below) */
+    if (sys == nalpha + SYS_SNAP)
+        for (int f = 0; f < nframes; f++) {
+            EvsTrajPoint *t = &(*p)->traj[x->m->mouth][f];
+            t->t = t->t < 0.5f ? 0.0f : 1.0f;
+        }
     /* every system shows the clip's own appearance, as when dubbing it */
     for (int r = 0; r < x->m->nregions; r++)
         if ((rc = evs_synth_plan_set_appearance(sy, *p, r, x->app[r])) < 0)
@@ -624,6 +640,54 @@ static int push_change(EvsEvalResult *res, int s, double v)
         return evs_fail(EVS_ERR_NOMEM, "eval", "out of memory");
     res->change[s] = a;
     a[res->nchange[s]++] = v;
+    return 0;
+}
+
+/* Lip-box sharpness and dark fraction of @p im, added to *sharp, *dark. */
+static void detail(const Ctx *x, const EvsImage *im, double *sharp, double *dark)
+{
+    double a = NAN, b = NAN;
+    evs_eval_image_sharpness(im, x->lip_mask, &a);
+    evs_eval_image_dark(im, x->lip_mask, DARK_REL, &b);
+    *sharp += a, *dark += b;
+}
+
+/* The model's limit on this clip: every registered frame projected on
+ * every region's basis (eq. 3) and rendered by the full method's renderer,
+ * scored as the systems are. Separates what the eigenspaces lose from what
+ * selection and interpolation lose. mouth_sharp is left absolute. */
+static int score_oracle(Ctx *x, const Clip *c, const int *valid, EvsEvalScore *sc, EvsImage *cur)
+{
+    const EvsModel *m = x->m;
+    double acc[8] = {0};
+    int nvs = 0, rc = 0;
+    _Static_assert(sizeof(EvsEvalScore) == 21 * sizeof(double), "one NAN per score field");
+    *sc = (EvsEvalScore){NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN,
+                         NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN};
+    for (int f = 0; f < c->n; f++) {
+        if (!valid[f])
+            continue;
+        for (int r = 0; r < m->nregions; r++)
+            if ((rc = evs_model_project_image(m, r, c->canon[f], x->coef[r])) < 0)
+                return rc;
+        if ((rc = evs_renderer_face(evs_synth_renderer(x->full), (const float *const *)x->coef,
+                                    cur)) < 0)
+            return rc;
+        double v[6];
+        evs_eval_image_rmse(c->canon[f], cur, x->mouth_mask, &v[0]);
+        evs_eval_image_psnr(c->canon[f], cur, x->mouth_mask, &v[1]);
+        evs_eval_image_ssim(c->canon[f], cur, x->mouth_mask, &v[2]);
+        evs_eval_image_rmse(c->canon[f], cur, x->face_mask, &v[3]);
+        evs_eval_image_psnr(c->canon[f], cur, x->face_mask, &v[4]);
+        evs_eval_image_ssim(c->canon[f], cur, x->face_mask, &v[5]);
+        for (int k = 0; k < 6; k++)
+            acc[k] += v[k];
+        detail(x, cur, &acc[6], &acc[7]);
+        nvs++;
+    }
+    sc->mouth_rmse = acc[0] / nvs, sc->mouth_psnr = acc[1] / nvs, sc->mouth_ssim = acc[2] / nvs;
+    sc->face_rmse = acc[3] / nvs, sc->face_psnr = acc[4] / nvs, sc->face_ssim = acc[5] / nvs;
+    sc->mouth_sharp = acc[6] / nvs, sc->mouth_dark = acc[7] / nvs;
     return 0;
 }
 
@@ -680,6 +744,18 @@ static int score_clip(Ctx *x, EvsEvalResult *res, int ci, Clip *c, Clip **others
         }
     }
     ec->real_residual = rres / nv;
+    {
+        double sh = 0, dk = 0;
+        for (int f = 0; f < n; f++) {
+            double a = NAN, b = NAN;
+            if (!valid[f])
+                continue;
+            evs_eval_image_sharpness(c->canon[f], x->lip_mask, &a);
+            evs_eval_image_dark(c->canon[f], x->lip_mask, DARK_REL, &b);
+            sh += a, dk += b;
+        }
+        ec->real_sharp = sh / nv, ec->real_dark = dk / nv;
+    }
     ec->real_diff_energy = ndiff ? rdiff / ndiff : NAN;
     ec->real_path_per_s = evs_eval_path_length(rv, nv, K) / c->dur;
     /* A clip that is in the model (evaluating on training data, or a
@@ -759,6 +835,9 @@ static int score_clip(Ctx *x, EvsEvalResult *res, int ci, Clip *c, Clip **others
             x->app[r][k] = (float)(acc[k] / nv);
         free(acc);
     }
+    if ((rc = score_oracle(x, c, valid, &ec->oracle, cur)) < 0)
+        goto end;
+    ec->oracle.mouth_sharp /= ec->real_sharp;
     /* photorealism is judged with the lighting taken out: each texture's
      * appearance-normalised coefficients against the training ones */
     {
@@ -790,7 +869,7 @@ static int score_clip(Ctx *x, EvsEvalResult *res, int ci, Clip *c, Clip **others
         if ((rc = plan_for(x, s, nalpha, c->phones, n, &p, &mv)) < 0)
             break;
         const float *mouth = mv ? mv : p->mouth;
-        double acc[6] = {0}, diff = 0, resid = 0;
+        double acc[8] = {0}, diff = 0, resid = 0;
         int nd = 0, nvs = 0, nres = 0;
         for (int f = 0; f < n; f++) {
             EvsImage *t = prev;
@@ -829,6 +908,7 @@ static int score_clip(Ctx *x, EvsEvalResult *res, int ci, Clip *c, Clip **others
             evs_eval_image_ssim(c->canon[f], cur, x->face_mask, &v[5]);
             for (int k = 0; k < 6; k++)
                 acc[k] += v[k];
+            detail(x, cur, &acc[6], &acc[7]);
             for (int k = 0; k < K; k++)
                 sv[(size_t)nvs * K + k] = mouth[(size_t)f * K + k];
             s1[nvs] = mouth[(size_t)f * K];
@@ -844,6 +924,7 @@ static int score_clip(Ctx *x, EvsEvalResult *res, int ci, Clip *c, Clip **others
             break;
         sc->mouth_rmse = acc[0] / nvs, sc->mouth_psnr = acc[1] / nvs, sc->mouth_ssim = acc[2] / nvs;
         sc->face_rmse = acc[3] / nvs, sc->face_psnr = acc[4] / nvs, sc->face_ssim = acc[5] / nvs;
+        sc->mouth_sharp = acc[6] / nvs / ec->real_sharp, sc->mouth_dark = acc[7] / nvs;
         sc->coef_rmse = evs_eval_rmse(rv, sv, (size_t)nvs * K);
         sc->coef_rmse_centred = centred_rmse(real, mouth, valid, n, K);
         sc->coef_r_centred = centred_r(real, mouth, valid, n, K);
@@ -969,8 +1050,26 @@ static int ctx_init(Ctx *x, const EvsModel *m, const EvsEvalOpts *o)
     for (size_t i = 0; i < nt; i++)
         x->train_norm[i] = xn[i], x->train_raw[i] = M->coeffs[i];
     if ((rc = mask_image(m, M->weight, &x->mouth_mask)) < 0 ||
-        (rc = mask_image(m, m->face_mask, &x->face_mask)) < 0)
+        (rc = mask_image(m, m->face_mask, &x->face_mask)) < 0 ||
+        (rc = mask_image(m, M->weight, &x->lip_mask)) < 0)
         return rc;
+    {
+        const float *fb = m->face_box;
+        int nlip = 0;
+        for (int y = 0; y < m->height; y++)
+            for (int xx = 0; xx < m->width; xx++) {
+                double u = (xx - fb[0]) / fb[2], v = (y - fb[1]) / fb[3];
+                float *w = &EVS_IMG_F(x->lip_mask, xx, y, 0);
+                if (u < LIP_BOX[0] || u > LIP_BOX[1] || v < LIP_BOX[2] || v > LIP_BOX[3])
+                    *w = 0;
+                nlip += *w > 0;
+            }
+        if (nlip < 16)
+            return evs_fail(EVS_ERR_FORMAT, "eval",
+                            "the model's mouth region does not cover the lips (%d pixels in the "
+                            "lip box)",
+                            nlip);
+    }
     int maxdim = 0;
     for (int r = 0; r < m->nregions; r++)
         maxdim = m->regions[r].dim > maxdim ? m->regions[r].dim : maxdim;
@@ -1034,7 +1133,7 @@ static void ctx_clear(Ctx *x)
 {
     evs_synth_free(&x->full), evs_synth_free(&x->vws);
     evs_synth_free(&x->lin), evs_synth_free(&x->pwb), evs_synth_free(&x->raw), evs_synth_free(&x->noctx);
-    evs_image_free(&x->mouth_mask), evs_image_free(&x->face_mask);
+    evs_image_free(&x->mouth_mask), evs_image_free(&x->face_mask), evs_image_free(&x->lip_mask);
     for (int r = 0; x->m && r < x->m->nregions; r++) {
         if (x->coef)
             free(x->coef[r]);
@@ -1116,7 +1215,9 @@ int evs_eval_run(const char *model, const char *const *videos, int nvideos, cons
         snprintf(res.sys_name[a], sizeof(res.sys_name[a]), "full a=%.2g", o->alphas[a]);
         res.sys_alpha[a] = o->alphas[a];
     }
-    static const char *bn[NBASE] = {"VWS", "linear", "PWB", "mean-viseme", "raw appearance", "no context"};
+    static const char *bn[NBASE] = {"VWS",           "linear",         "PWB",
+                                    "mean-viseme",   "raw appearance", "no context",
+                                    "nearest node"};
     for (int b = 0; b < NBASE; b++) {
         snprintf(res.sys_name[o->nalphas + b], 32, "%s", bn[b]);
         res.sys_alpha[o->nalphas + b] = 0;

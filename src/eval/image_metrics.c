@@ -202,3 +202,74 @@ end:
     free(buf);
     return rc;
 }
+
+/* Luma (Rec. 601) of a pixel of a 1- or 3-channel image, in [0,1]. */
+static double luma(const EvsImage *im, int x, int y)
+{
+    if (im->channels < 3)
+        return sample(im, x, y, 0);
+    return 0.299 * sample(im, x, y, 0) + 0.587 * sample(im, x, y, 1) + 0.114 * sample(im, x, y, 2);
+}
+
+static int check_one(const EvsImage *a, const EvsImage *mask, const char *what)
+{
+    if (!a || !a->data)
+        return evs_fail(EVS_ERR_INVAL, "eval", "%s: missing image", what);
+    if (a->width < 2 || a->height < 2)
+        return evs_fail(EVS_ERR_INVAL, "eval", "%s: image smaller than 2x2", what);
+    return check_pair(a, a, mask, what);
+}
+
+int evs_eval_image_sharpness(const EvsImage *a, const EvsImage *mask, double *energy)
+{
+    int rc = check_one(a, mask, "sharpness");
+    *energy = NAN;
+    if (rc < 0)
+        return rc;
+    double acc = 0, wsum = 0;
+    for (int y = 0; y + 1 < a->height; y++)
+        for (int x = 0; x + 1 < a->width; x++) {
+            double w = weight(mask, x, y);
+            if (w <= 0)
+                continue;
+            double l = luma(a, x, y), gx = luma(a, x + 1, y) - l, gy = luma(a, x, y + 1) - l;
+            acc += w * (gx * gx + gy * gy);
+            wsum += w;
+        }
+    if (!(wsum > 0))
+        return evs_fail(EVS_ERR_INVAL, "eval", "sharpness: mask selects no pixels");
+    if (!isfinite(acc))
+        return evs_fail(EVS_ERR_INVAL, "eval", "sharpness: image has NaN or Inf samples");
+    *energy = acc / wsum;
+    return 0;
+}
+
+int evs_eval_image_dark(const EvsImage *a, const EvsImage *mask, double rel, double *frac)
+{
+    int rc = check_one(a, mask, "dark");
+    *frac = NAN;
+    if (rc < 0)
+        return rc;
+    if (!(rel > 0 && rel <= 1))
+        return evs_fail(EVS_ERR_INVAL, "eval", "dark: relative threshold %g not in (0, 1]", rel);
+    double sum = 0, wsum = 0, dark = 0;
+    for (int y = 0; y < a->height; y++)
+        for (int x = 0; x < a->width; x++) {
+            double w = weight(mask, x, y);
+            if (w > 0)
+                sum += w * luma(a, x, y), wsum += w;
+        }
+    if (!(wsum > 0))
+        return evs_fail(EVS_ERR_INVAL, "eval", "dark: mask selects no pixels");
+    if (!isfinite(sum))
+        return evs_fail(EVS_ERR_INVAL, "eval", "dark: image has NaN or Inf samples");
+    double thr = rel * sum / wsum;
+    for (int y = 0; y < a->height; y++)
+        for (int x = 0; x < a->width; x++) {
+            double w = weight(mask, x, y);
+            if (w > 0 && luma(a, x, y) < thr)
+                dark += w;
+        }
+    *frac = dark / wsum;
+    return 0;
+}

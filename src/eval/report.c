@@ -45,6 +45,8 @@ static const Field fields[] = {
     F(diff_energy, "mouth diff energy", 0),
     F(nn_dist, "NN dist to training", 0),
     F(residual, "off-basis residual", 0),
+    F(mouth_sharp, "lip sharpness / real", 1),
+    F(mouth_dark, "lip dark fraction", 1),
 };
 #undef F
 #define NFIELDS ((int)(sizeof(fields) / sizeof(fields[0])))
@@ -104,6 +106,30 @@ static double sys_mean(const EvsEvalResult *r, int s, int k, int *n)
 static double lipsync_mean(const EvsEvalResult *r, int s, int coef)
 {
     return clip_mean(r, s, 0, coef + 1, NULL);
+}
+
+/* Mean of field k of the oracle (the clips' own frames projected on the
+ * model) over the scored clips. */
+static double oracle_mean(const EvsEvalResult *r, int k)
+{
+    double sum = 0;
+    int c = 0;
+    for (int i = 0; i < r->nclips; i++) {
+        double v = r->clips[i].registered ? field(&r->clips[i].oracle, k) : NAN;
+        if (isfinite(v))
+            sum += v, c++;
+    }
+    return c ? sum / c : NAN;
+}
+
+static double real_dark_mean(const EvsEvalResult *r)
+{
+    double sum = 0;
+    int c = 0;
+    for (int i = 0; i < r->nclips; i++)
+        if (r->clips[i].registered && isfinite(r->clips[i].real_dark))
+            sum += r->clips[i].real_dark, c++;
+    return c ? sum / c : NAN;
 }
 
 static json_t *jnum(double v)
@@ -233,7 +259,10 @@ static int write_json(const EvsEvalResult *r, const Emph *e, const char *path)
             json_object_set_new(real, "diff_energy", jnum(c->real_diff_energy));
             json_object_set_new(real, "nn_dist", jnum(c->real_nn_dist));
             json_object_set_new(real, "residual", jnum(c->real_residual));
+            json_object_set_new(real, "lip_sharpness", jnum(c->real_sharp));
+            json_object_set_new(real, "mouth_dark", jnum(c->real_dark));
             json_object_set_new(o, "real", real);
+            json_object_set_new(o, "oracle", score_json(&c->oracle));
             json_object_set_new(o, "in_model", json_boolean(c->in_model));
             if (c->in_model) {
                 json_object_set_new(o, "model_coef_rmse", jnum(c->model_rmse));
@@ -329,7 +358,15 @@ static int write_json(const EvsEvalResult *r, const Emph *e, const char *path)
     json_object_set_new(real, "diff_energy", jnum(rd / nreg));
     json_object_set_new(real, "nn_dist", jnum(rn / nreg));
     json_object_set_new(real, "residual", jnum(rr / nreg));
+    json_object_set_new(real, "mouth_dark", jnum(real_dark_mean(r)));
     json_object_set_new(root, "real", real);
+    json_t *orc = json_object();
+    for (int k = 0; k < NFIELDS; k++) {
+        double v = oracle_mean(r, k);
+        if (isfinite(v))
+            json_object_set_new(orc, fields[k].key, json_real(v));
+    }
+    json_object_set_new(root, "oracle", orc);
     json_t *em = json_object();
     json_object_set_new(em, "spearman_path_per_s", jnum(e->rho_path));
     json_object_set_new(em, "spearman_diff_energy", jnum(e->rho_diff));
@@ -375,7 +412,7 @@ static int write_md(const EvsEvalResult *r, const Emph *e, const char *path)
     static const char *cols[] = {"mouth_ssim", "mouth_psnr", "mouth_rmse",   "face_ssim",
                                  "face_psnr",  "coef_rmse",  "coef_pearson", "coef_r_centred",
                                  "gv_ratio",   "dtw",        "path_per_s",   "diff_energy",
-                                 "nn_dist",    "residual"};
+                                 "nn_dist",    "residual",   "mouth_sharp",  "mouth_dark"};
     int ncols = (int)(sizeof(cols) / sizeof(cols[0]));
     fprintf(f, "| system |");
     for (int c = 0; c < ncols; c++)
@@ -407,13 +444,24 @@ static int write_md(const EvsEvalResult *r, const Emph *e, const char *path)
                    : !strcmp(k, "diff_energy") ? rd / nreg
                    : !strcmp(k, "nn_dist")     ? rn / nreg
                    : !strcmp(k, "residual")    ? rr / nreg
+                   : !strcmp(k, "mouth_sharp") ? 1.0
+                   : !strcmp(k, "mouth_dark")  ? real_dark_mean(r)
                                                : NAN;
         if (isfinite(v))
             fprintf(f, " %.4g |", v);
         else
             fprintf(f, " |");
     }
-    fprintf(f, " | | | %.4g |\n\n", q[2]);
+    fprintf(f, " | | | %.4g |\n", q[2]);
+    fprintf(f, "| oracle (own frames projected) |");
+    for (int c = 0; c < ncols; c++) {
+        double v = oracle_mean(r, field_index(cols[c]));
+        if (isfinite(v))
+            fprintf(f, " %.4g |", v);
+        else
+            fprintf(f, " |");
+    }
+    fprintf(f, " | | | |\n\n");
     fprintf(f,
             "Emphasis (full method over alpha): Spearman rho of mouth path/s %.3f, of mouth "
             "frame-difference energy %.3f (pooled over clips); mean path/s = %.4g + %.4g "

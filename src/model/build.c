@@ -29,7 +29,14 @@ void evs_build_opts_default(EvsBuildOpts *o)
 {
     memset(o, 0, sizeof(*o));
     o->rank = 20;
+    o->mouth_rank = EVS_BUILD_MOUTH_RANK;
     o->batch = 25;
+}
+
+/* Rank asked for region r: the mouth may have its own (--mouth-rank). */
+static int region_rank(const EvsBuilder *b, int r)
+{
+    return r == b->m->mouth && b->o.mouth_rank > 0 ? b->o.mouth_rank : b->o.rank;
 }
 
 static void base_name(const char *path, char *out, size_t n)
@@ -323,7 +330,7 @@ static int init_tracker(EvsBuilder *b, const EvsImage *f)
 static int setup_model(EvsBuilder *b)
 {
     EvsModel *m = b->m;
-    int rc, K = b->o.rank;
+    int rc;
     m->width = b->geom.canon_w;
     m->height = b->geom.canon_h;
     m->face_box[0] = (float)b->geom.box.x;
@@ -335,7 +342,7 @@ static int setup_model(EvsBuilder *b)
     if ((rc = evs_image_alloc(&b->canon, m->width, m->height, EVS_PIX_RGBF)) < 0)
         return rc;
     for (int r = 0; r < m->nregions; r++) {
-        int dim = m->regions[r].dim, want = K + ISVD_EXTRA;
+        int dim = m->regions[r].dim, want = region_rank(b, r) + ISVD_EXTRA;
         if (want > dim)
             want = dim;
         if ((rc = evs_isvd_new(&b->isvd[r], dim, want, 1.0)) < 0 ||
@@ -460,8 +467,8 @@ static int take_bases(EvsBuilder *b)
         const EvsMat *U = evs_isvd_basis(b->isvd[r]);
         const double *mean = evs_isvd_mean(b->isvd[r]), *sv = evs_isvd_sv(b->isvd[r]);
         int rank = evs_isvd_rank(b->isvd[r]);
-        if (rank > b->o.rank)
-            rank = b->o.rank;
+        if (rank > region_rank(b, r))
+            rank = region_rank(b, r);
         R->rank = rank;
         R->mean = malloc(sizeof(float) * (size_t)R->dim);
         R->basis = malloc(sizeof(float) * ((size_t)R->dim * rank + 1));
@@ -851,6 +858,9 @@ int evs_model_build(const char *const *videos, int nvideos, const EvsBuildOpts *
         evs_build_opts_default(&b.o);
     if (b.o.rank < 1 || b.o.rank > EVS__MAX_RANK)
         return evs_fail(EVS_ERR_RANGE, "build", "rank %d out of [1, %d]", b.o.rank, EVS__MAX_RANK);
+    if (b.o.mouth_rank < 0 || b.o.mouth_rank > EVS__MAX_RANK)
+        return evs_fail(EVS_ERR_RANGE, "build", "mouth rank %d out of [0, %d]", b.o.mouth_rank,
+                        EVS__MAX_RANK);
     if (b.o.batch < 1)
         b.o.batch = 25;
     if (nvideos < 1)

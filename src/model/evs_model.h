@@ -26,6 +26,11 @@
 
 #include "evs_core.h"
 
+/* Default eigenspace rank of the mouth region (the other regions: 20). At
+ * rank 20 a held-out mouth projected on the model keeps 73 % of the real lip
+ * box's gradient energy, at 60 85 % (docs/SYNTHESIS.md, "Mouth detail"). */
+#define EVS_BUILD_MOUTH_RANK 60
+
 /* Current model file format version; files with a larger one are refused. */
 #define EVS_MODEL_VERSION 1
 
@@ -162,6 +167,11 @@ typedef struct EvsBuildOpts {
                              of <region>.png masks at the canonical frame size */
     const char *report;   /* directory for the report, NULL: none */
     int rank;             /* K per region (default 20) */
+    int mouth_rank;       /* K of the mouth region (default EVS_BUILD_MOUTH_RANK;
+                             0: rank). The mouth carries the speech: teeth, the
+                             dark opening and the lip edges need more directions
+                             than the rest of the face (docs/SYNTHESIS.md,
+                             "Mouth detail") */
     int batch;            /* frames per eigenspace update (default 25) */
     int max_pixels;       /* canonical frame cap (0: 320x240) */
     double seq_fps;       /* frame rate of image sequences (0: 25) */

@@ -19,7 +19,8 @@ echo "$info"
 check "info exits 0" '[ $rc -eq 0 ]'
 check "info frames" 'grep -Eq "^frames: +[0-9]+ used, [0-9]+ lost .*, 225 total" <<<"$info"'
 check "info duration" 'grep -Eq "^duration: +9.0 s" <<<"$info"'
-check "info three regions with K = 20" '[ "$(grep -Ec "^  (face|eyes|mouth) .*K = 20 +energy kept [0-9.]+%" <<<"$info")" -eq 3 ]'
+check "info face and eyes with K = 20" '[ "$(grep -Ec "^  (face|eyes) .*K = 20 +energy kept [0-9.]+%" <<<"$info")" -eq 2 ]'
+check "info mouth with K = 60" 'grep -Eq "^  mouth .*K = 60 +energy kept [0-9.]+%" <<<"$info"'
 check "info mouth flagged" 'grep -Eq "^  mouth .*\(mouth\)" <<<"$info"'
 check "info phone set" 'grep -Eq "^phone set: +arpabet" <<<"$info"'
 check "info units" 'grep -Eq "^units: +[1-9][0-9]* in 13 viseme classes" <<<"$info"'
@@ -38,9 +39,15 @@ check "stats.json" 'python3 -c "import json,sys; s=json.load(open(sys.argv[1]));
 # The report's masks are accepted back as --regions (one clip, no labels: quick).
 "$EVS" build -q -o "$T/m2.evsm" --regions "$T/rep/masks" --rank 5 "$D/video/bbaf2n.mpg" 2>"$T/err"; rc=$?
 check "--regions DIR of report masks" '[ $rc -eq 0 ]'
+"$EVS" build -q -o "$T/m3.evsm" --rank 5 --mouth-rank 9 "$D/video/bbaf2n.mpg" 2>"$T/err"; rc=$?
+info3=$("$EVS" info "$T/m3.evsm")
+check "--mouth-rank 9" '[ $rc -eq 0 ] && grep -Eq "^  eyes .*K = 5 " <<<"$info3" && grep -Eq "^  mouth .*K = 9 " <<<"$info3"'
+"$EVS" build -q -o "$T/m3.evsm" --rank 5 --mouth-rank 0 "$D/video/bbaf2n.mpg" 2>"$T/err"; rc=$?
+info3=$("$EVS" info "$T/m3.evsm")
+check "--mouth-rank 0: as --rank" '[ $rc -eq 0 ] && grep -Eq "^  mouth .*K = 5 " <<<"$info3"'
 [ $rc -eq 0 ] || cat "$T/err"
 i2=$("$EVS" info "$T/m2.evsm" 2>&1)
-check "masks model has 3 regions, K = 5" '[ "$(grep -Ec "^  (face|eyes|mouth) .*K = 5 " <<<"$i2")" -eq 3 ]'
+check "masks model has 3 regions, K = 5 but the mouth's 60" '[ "$(grep -Ec "^  (face|eyes) .*K = 5 " <<<"$i2")" -eq 2 ] && grep -Eq "^  mouth .*K = 60 " <<<"$i2"'
 check "unlabelled model says so" 'grep -q "unlabelled" <<<"$i2"'
 
 # Damaged files: one-line errors, exit 1.
