@@ -4,11 +4,14 @@
  * model file, and its oracle reconstruction of the training frames (each
  * kept frame rendered from its own stored coefficients, eqs. 1-3) is
  * closer to the real registered frames in the lip box and sharper there
- * than the rank-20 model's: what the eigenspace rank costs in detail. */
+ * than the rank-20 model's: what the eigenspace rank costs in detail. And
+ * the full-frame paste (render.c, cubic) keeps more of a real lip box's
+ * detail on the way canonical -> frame than a bilinear paste does. */
 #include "check.h"
 #include "evs_eval.h"
 #include "evs_media.h"
 #include "evs_model.h"
+#include "evs_synth.h"
 #include "evs_vision.h"
 
 #include <math.h>
@@ -86,6 +89,50 @@ end:
     return rc;
 }
 
+/* The model's source frame registered into the canonical frame and pasted
+ * back by the renderer (cubic) and by evs_warp_image_back (bilinear): the
+ * lip box's gradient energy of each over the original's. */
+static int paste_detail(const EvsModel *m, double *cubic, double *bilinear)
+{
+    EvsImage *src = NULL, *canon = NULL, *out = NULL, *lin = NULL, *mask = NULL;
+    EvsRenderer *r = NULL;
+    int rc;
+    EvsWarp w = {m->source_warp[0], m->source_warp[1], m->source_warp[2], m->source_warp[3]};
+    if ((rc = evs_image_alloc(&src, m->src_width, m->src_height, EVS_PIX_RGB24)) < 0 ||
+        (rc = evs_image_alloc(&mask, m->src_width, m->src_height, EVS_PIX_GRAYF)) < 0 ||
+        (rc = evs_image_alloc(&canon, m->width, m->height, EVS_PIX_RGBF)) < 0)
+        goto end;
+    for (int y = 0; y < src->height; y++)
+        memcpy(EVS_IMG_ROW(src, y), m->source_frame + (size_t)y * src->width * 3,
+               (size_t)src->width * 3);
+    /* the lip box in the source frame, through the warp */
+    const float *fb = m->face_box;
+    for (int y = 0; y < src->height; y++)
+        for (int x = 0; x < src->width; x++) {
+            EvsWarp inv = evs_warp_invert(&w);
+            double cu, cv;
+            evs_warp_point(&inv, x, y, &cu, &cv);
+            double u = (cu - fb[0]) / fb[2], v = (cv - fb[1]) / fb[3];
+            EVS_IMG_F(mask, x, y, 0) =
+                u >= LIP_BOX[0] && u <= LIP_BOX[1] && v >= LIP_BOX[2] && v <= LIP_BOX[3];
+        }
+    double e0, e1, e2;
+    if ((rc = evs_warp_image(src, &w, canon)) < 0 || (rc = evs_image_copy(&out, src)) < 0 ||
+        (rc = evs_image_copy(&lin, src)) < 0 || (rc = evs_renderer_new(&r, m, NULL)) < 0 ||
+        (rc = evs_renderer_frame(r, canon, out)) < 0 ||
+        (rc = evs_warp_image_back(canon, &w, lin)) < 0 ||
+        (rc = evs_eval_image_sharpness(src, mask, &e0)) < 0 ||
+        (rc = evs_eval_image_sharpness(out, mask, &e1)) < 0 ||
+        (rc = evs_eval_image_sharpness(lin, mask, &e2)) < 0)
+        goto end;
+    *cubic = e1 / e0, *bilinear = e2 / e0;
+end:
+    evs_renderer_free(&r);
+    evs_image_free(&src), evs_image_free(&canon), evs_image_free(&out);
+    evs_image_free(&lin), evs_image_free(&mask);
+    return rc;
+}
+
 int main(void)
 {
     static const char *ids[] = {"bbaf2n", "bbbs4n", "bgahzn", "bbil5a"};
@@ -160,6 +207,12 @@ int main(void)
     /* measured: 39.2 -> 43.4 dB, sharpness 0.88 -> 0.96 */
     EVS_CHECK_MSG(oh.psnr > ol.psnr + 2, "PSNR %.2f vs %.2f", oh.psnr, ol.psnr);
     EVS_CHECK_MSG(oh.sharp > ol.sharp + 0.04, "sharpness %.3f vs %.3f", oh.sharp, ol.sharp);
+
+    double cub = 0, lin = 0;
+    EVS_CHECK_MSG(paste_detail(hi, &cub, &lin) == 0, "paste: %s", evs_error_message());
+    fprintf(stderr, "source frame pasted back: lip box sharpness %.3f of real (cubic), %.3f "
+            "(bilinear)\n", cub, lin);
+    EVS_CHECK_MSG(cub > lin + 0.04 && cub < 1.2, "cubic %.3f, bilinear %.3f", cub, lin);
     evs_model_free(&lo);
     evs_model_free(&hi);
     return EVS_CHECK_DONE();

@@ -47,9 +47,9 @@ struct EvsRenderer {
      * (bilinear x alpha) and its own background weight */
     int npaste;
     int *paste_dst;  /* byte offset of the pixel in the frame */
-    int *paste_src;  /* 4 canonical pixel indices per pixel */
-    int *paste_off;  /* the same 4 taps as float offsets, like RegionMask.off */
-    float *paste_w;  /* 4 weights per pixel (sum = alpha) */
+    int *paste_src;  /* PASTE_TAPS canonical pixel indices per pixel */
+    int *paste_off;  /* the same taps as float offsets, like RegionMask.off */
+    float *paste_w;  /* PASTE_TAPS weights per pixel (sum = alpha) */
     float *paste_bg; /* 3 per pixel: (1 - alpha) x the frame's colour */
     int paste_x0, paste_y0, paste_x1, paste_y1; /* their bounding box, [x0, x1) */
     /* Textures of keyed regions (evs_renderer_face_keyed), direct-mapped by
@@ -209,6 +209,40 @@ end:
     return rc;
 }
 
+/* The face is resampled from the canonical frame into the output frame
+ * with Keys' cubic convolution (a = -1/2) on 4 x 4 taps, not bilinearly:
+ * at the sub-pixel offsets of a real warp a bilinear paste kept 69 % of a
+ * real lip box's gradient energy on the way canonical -> frame and back,
+ * the cubic 78 % (docs/SYNTHESIS.md, "Mouth detail"). The masks stay
+ * bilinear: they are smooth, and cubic overshoot would push them past 1. */
+#define PASTE_TAPS 16
+
+static double keys(double t)
+{
+    t = fabs(t);
+    return t < 1 ? (1.5 * t - 2.5) * t * t + 1 : t < 2 ? ((-0.5 * t + 2.5) * t - 4) * t + 2 : 0;
+}
+
+/* Cubic taps of canonical point (u, v): the 4 x 4 pixels around it, the
+ * border replicated; the weights sum to 1. */
+static void cubic_taps(int W, int H, double u, double v, int idx[PASTE_TAPS], float w[PASTE_TAPS])
+{
+    u = u < 0 ? 0 : u > W - 1 ? W - 1 : u;
+    v = v < 0 ? 0 : v > H - 1 ? H - 1 : v;
+    int x0 = (int)floor(u), y0 = (int)floor(v);
+    double wx[4], wy[4];
+    for (int i = 0; i < 4; i++)
+        wx[i] = keys(u - (x0 + i - 1)), wy[i] = keys(v - (y0 + i - 1));
+    for (int j = 0; j < 4; j++)
+        for (int i = 0; i < 4; i++) {
+            int x = x0 + i - 1, y = y0 + j - 1;
+            x = x < 0 ? 0 : x > W - 1 ? W - 1 : x;
+            y = y < 0 ? 0 : y > H - 1 ? H - 1 : y;
+            idx[4 * j + i] = y * W + x;
+            w[4 * j + i] = (float)(wx[i] * wy[j]);
+        }
+}
+
 /* Bilinear taps of canonical point (u, v), clamped like evs_warp_composite. */
 static void taps(int W, int H, double u, double v, int idx[4], float w[4])
 {
@@ -245,9 +279,9 @@ static int build_paste(EvsRenderer *r)
     EvsWarp inv = evs_warp_invert(&w);
     size_t cap = (size_t)FW * FH;
     r->paste_dst = malloc(sizeof(int) * cap);
-    r->paste_src = malloc(sizeof(int) * 4 * cap);
-    r->paste_w = malloc(sizeof(float) * 4 * cap);
-    r->paste_off = malloc(sizeof(int) * 4 * cap);
+    r->paste_src = malloc(sizeof(int) * PASTE_TAPS * cap);
+    r->paste_w = malloc(sizeof(float) * PASTE_TAPS * cap);
+    r->paste_off = malloc(sizeof(int) * PASTE_TAPS * cap);
     r->paste_bg = malloc(sizeof(float) * 3 * cap);
     if (!r->paste_dst || !r->paste_src || !r->paste_w || !r->paste_off || !r->paste_bg)
         return evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
@@ -257,8 +291,8 @@ static int build_paste(EvsRenderer *r)
             evs_warp_point(&inv, x, y, &u, &v);
             if (u < -0.5 || v < -0.5 || u > W - 0.5 || v > H - 0.5)
                 continue;
-            int idx[4];
-            float tw[4], a = 0;
+            int idx[4], ci[PASTE_TAPS];
+            float tw[4], cw[PASTE_TAPS], a = 0;
             taps(W, H, u, v, idx, tw);
             for (int k = 0; k < 4; k++)
                 a += tw[k] * EVS_IMG_F(r->alpha, idx[k] % W, idx[k] / W, 0);
@@ -266,6 +300,7 @@ static int build_paste(EvsRenderer *r)
                 continue;
             if (a > 1)
                 a = 1;
+            cubic_taps(W, H, u, v, ci, cw);
             int q = r->npaste++;
             if (q == 0)
                 r->paste_x0 = r->paste_x1 = x, r->paste_y0 = r->paste_y1 = y;
@@ -273,15 +308,14 @@ static int build_paste(EvsRenderer *r)
             r->paste_y0 = y < r->paste_y0 ? y : r->paste_y0;
             r->paste_x1 = x + 1 > r->paste_x1 ? x + 1 : r->paste_x1;
             r->paste_y1 = y + 1 > r->paste_y1 ? y + 1 : r->paste_y1;
+            size_t t0 = (size_t)q * PASTE_TAPS;
             r->paste_dst[q] = (int)((size_t)y * r->frame_bg->stride + (size_t)x * 3);
-            for (int k = 0; k < 4; k++)
-                r->paste_src[4 * q + k] = idx[k], r->paste_w[4 * q + k] = a * tw[k],
-                                     r->paste_off[4 * q + k] = canon_off(r, idx[k]);
+            for (int k = 0; k < PASTE_TAPS; k++)
+                r->paste_src[t0 + k] = ci[k], r->paste_w[t0 + k] = a * cw[k],
+                                 r->paste_off[t0 + k] = canon_off(r, ci[k]);
             const uint8_t *px = r->frame_bg->data + r->paste_dst[q];
-            const float *pw = r->paste_w + 4 * q;
-            float sum = pw[0] + pw[1] + pw[2] + pw[3]; /* not a: the same rounding as before */
             for (int c = 0; c < 3; c++)
-                r->paste_bg[3 * q + c] = (1 - sum) * px[c] * (1.0f / 255.0f);
+                r->paste_bg[3 * q + c] = (1 - a) * px[c] * (1.0f / 255.0f);
         }
     return 0;
 }
@@ -626,28 +660,31 @@ int evs_renderer_frame_update(EvsRenderer *self, const EvsImage *canon, EvsImage
         /* the common case, with the taps' offsets precomputed; the sums
          * run in the same order as the general loop below */
         for (int q = 0; q < self->npaste; q++) {
-            const int *o = self->paste_off + 4 * q;
-            const float *w = self->paste_w + 4 * q, *b = self->paste_bg + 3 * q;
-            const float *c0 = cf + o[0], *c1 = cf + o[1], *c2 = cf + o[2], *c3 = cf + o[3];
+            const int *o = self->paste_off + (size_t)q * PASTE_TAPS;
+            const float *w = self->paste_w + (size_t)q * PASTE_TAPS, *b = self->paste_bg + 3 * q;
             uint8_t *px = frame->data + self->paste_dst[q];
+            float v[3] = {b[0], b[1], b[2]};
+            for (int k = 0; k < PASTE_TAPS; k++) {
+                const float *ck = cf + o[k];
+                v[0] += w[k] * ck[0], v[1] += w[k] * ck[1], v[2] += w[k] * ck[2];
+            }
             for (int c = 0; c < 3; c++) {
-                float v = b[c] + w[0] * c0[c] + w[1] * c1[c] + w[2] * c2[c] + w[3] * c3[c];
-                v = v * 255.0f + 0.5f;
-                px[c] = (uint8_t)(v < 0 ? 0 : v > 255 ? 255 : v);
+                float t = v[c] * 255.0f + 0.5f;
+                px[c] = (uint8_t)(t < 0 ? 0 : t > 255 ? 255 : t);
             }
         }
         return 0;
     }
     for (int q = 0; q < self->npaste; q++) {
-        const int *src = self->paste_src + 4 * q;
-        const float *w = self->paste_w + 4 * q;
+        const int *src = self->paste_src + (size_t)q * PASTE_TAPS;
+        const float *w = self->paste_w + (size_t)q * PASTE_TAPS;
         uint8_t *px = frame->data + self->paste_dst[q];
-        size_t off[4];
-        for (int k = 0; k < 4; k++)
+        size_t off[PASTE_TAPS];
+        for (int k = 0; k < PASTE_TAPS; k++)
             off[k] = (size_t)(src[k] / W) * cstride + (size_t)(src[k] % W) * 3;
         for (int c = 0; c < 3; c++) {
             float v = self->paste_bg[3 * q + c];
-            for (int k = 0; k < 4; k++)
+            for (int k = 0; k < PASTE_TAPS; k++)
                 v += w[k] * cf[off[k] + c];
             v = v * 255.0f + 0.5f;
             px[c] = (uint8_t)(v < 0 ? 0 : v > 255 ? 255 : v);
@@ -656,7 +693,69 @@ int evs_renderer_frame_update(EvsRenderer *self, const EvsImage *canon, EvsImage
     return 0;
 }
 
+/* Bilinear value of the GRAYF mask at canonical (u, v). */
+static float mask_at(const EvsImage *a, double u, double v)
+{
+    int idx[4];
+    float tw[4], s = 0;
+    taps(a->width, a->height, u, v, idx, tw);
+    for (int k = 0; k < 4; k++)
+        s += tw[k] * EVS_IMG_F(a, idx[k] % a->width, idx[k] / a->width, 0);
+    return s;
+}
+
+/* The mouth pasted like evs_warp_composite (same pixels, same bilinear
+ * mask) but with the cubic resampling of the full-frame paste. */
 int evs_renderer_onto(EvsRenderer *self, const EvsImage *canon, const EvsWarp *w, EvsImage *frame)
 {
-    return evs_warp_composite(canon, self->mouth_alpha, w, frame);
+    const EvsImage *al = self->mouth_alpha;
+    int W = al->width, H = al->height;
+    if (!canon || canon->fmt != EVS_PIX_RGBF || canon->width != W || canon->height != H)
+        return evs_fail(EVS_ERR_INVAL, "synth", "onto needs an RGBF %dx%d face", W, H);
+    if (frame->channels != 3 || (frame->fmt != EVS_PIX_RGB24 && frame->fmt != EVS_PIX_RGBF))
+        return evs_fail(EVS_ERR_INVAL, "synth", "onto: frame must be RGB24 or RGBF");
+    if (!(evs_warp_scale(w) > 0))
+        return evs_fail(EVS_ERR_INVAL, "synth", "onto: degenerate warp");
+    EvsRect all = {-0.5, -0.5, W, H};
+    double xy[8];
+    evs_warp_rect_corners(w, &all, xy);
+    double x0 = xy[0], x1 = xy[0], y0 = xy[1], y1 = xy[1];
+    for (int k = 1; k < 4; k++) {
+        x0 = fmin(x0, xy[2 * k]), x1 = fmax(x1, xy[2 * k]);
+        y0 = fmin(y0, xy[2 * k + 1]), y1 = fmax(y1, xy[2 * k + 1]);
+    }
+    int bx0 = (int)fmax(0, floor(x0)), by0 = (int)fmax(0, floor(y0));
+    int bx1 = (int)fmin(frame->width - 1, ceil(x1)), by1 = (int)fmin(frame->height - 1, ceil(y1));
+    EvsWarp inv = evs_warp_invert(w);
+    int u8 = frame->fmt == EVS_PIX_RGB24;
+    for (int y = by0; y <= by1; y++)
+        for (int x = bx0; x <= bx1; x++) {
+            double u, v;
+            evs_warp_point(&inv, x, y, &u, &v);
+            if (u < -0.5 || v < -0.5 || u > W - 0.5 || v > H - 0.5)
+                continue;
+            float a = mask_at(al, u, v);
+            if (a <= 0)
+                continue;
+            a = a > 1 ? 1 : a;
+            int ci[PASTE_TAPS];
+            float cw[PASTE_TAPS], s[3] = {0, 0, 0};
+            cubic_taps(W, H, u, v, ci, cw);
+            for (int k = 0; k < PASTE_TAPS; k++) {
+                const float *p = &EVS_IMG_F(canon, ci[k] % W, ci[k] / W, 0);
+                s[0] += cw[k] * p[0], s[1] += cw[k] * p[1], s[2] += cw[k] * p[2];
+            }
+            for (int c = 0; c < 3; c++) {
+                float f = u8 ? EVS_IMG_U8(frame, x, y, c) * (1.0f / 255.0f) : EVS_IMG_F(frame, x, y, c);
+                float t = s[c] < 0 ? 0 : s[c] > 1 ? 1 : s[c];
+                t = a * t + (1 - a) * f;
+                if (u8) {
+                    t = t * 255.0f + 0.5f;
+                    EVS_IMG_U8(frame, x, y, c) = (uint8_t)(t < 0 ? 0 : t > 255 ? 255 : t);
+                } else {
+                    EVS_IMG_F(frame, x, y, c) = t;
+                }
+            }
+        }
+    return 0;
 }
