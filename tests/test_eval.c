@@ -524,7 +524,8 @@ static void test_wilcoxon(void)
  * image has none. Dark fraction: a block of known area. */
 static void test_detail(void)
 {
-    EvsImage *ramp = img_const(16, 12, EVS_PIX_RGBF, 0), *mask = img_const(16, 12, EVS_PIX_GRAYF, 1);
+    EvsImage *ramp = img_const(16, 12, EVS_PIX_RGBF, 0),
+             *mask = img_const(16, 12, EVS_PIX_GRAYF, 1);
     for (int y = 0; y < 12; y++)
         for (int x = 0; x < 16; x++)
             for (int c = 0; c < 3; c++)
@@ -555,7 +556,8 @@ static void test_detail(void)
 
     /* 20x20 at luma 0.8 with a 5x4 block at 0.1: mean 0.765, threshold
      * 0.6 * 0.765 = 0.459, so exactly the block is dark */
-    EvsImage *face = img_const(20, 20, EVS_PIX_RGB24, 0.8), *m2 = img_const(20, 20, EVS_PIX_GRAYF, 1);
+    EvsImage *face = img_const(20, 20, EVS_PIX_RGB24, 0.8),
+             *m2 = img_const(20, 20, EVS_PIX_GRAYF, 1);
     for (int y = 8; y < 12; y++)
         for (int x = 6; x < 11; x++)
             for (int c = 0; c < 3; c++)

@@ -139,8 +139,7 @@ int main(void)
     char paths[4][4096];
     const char *videos[4];
     for (int i = 0; i < 4; i++) {
-        snprintf(paths[i], sizeof(paths[i]), "%s",
-                 evs_test_src("tests/data/grid_s1/video/"));
+        snprintf(paths[i], sizeof(paths[i]), "%s", evs_test_src("tests/data/grid_s1/video/"));
         snprintf(paths[i] + strlen(paths[i]), sizeof(paths[i]) - strlen(paths[i]), "%s.mpg",
                  ids[i]);
         videos[i] = paths[i];
@@ -164,8 +163,8 @@ int main(void)
     EVS_CHECK(lo->mouth == mo && lo->nregions == hi->nregions && lo->nframes == hi->nframes);
     for (int r = 0; r < hi->nregions; r++) {
         const EvsRegion *a = &lo->regions[r], *b = &hi->regions[r];
-        EVS_CHECK_MSG(a->rank == 20 && b->rank == (r == mo ? 60 : 20), "%s: ranks %d, %d",
-                      b->name, a->rank, b->rank);
+        EVS_CHECK_MSG(a->rank == 20 && b->rank == (r == mo ? 60 : 20), "%s: ranks %d, %d", b->name,
+                      a->rank, b->rank);
         if (r == mo) {
             EVS_CHECK_MSG(b->energy > a->energy + 0.02, "mouth energy %.4f vs %.4f", b->energy,
                           a->energy);
@@ -175,8 +174,8 @@ int main(void)
         double dev = 0;
         for (size_t i = 0; i < (size_t)a->rank * lo->nframes; i++)
             dev = fmax(dev, fabs(a->coeffs[i] - b->coeffs[i]));
-        EVS_CHECK_MSG(dev == 0 && a->energy == b->energy, "%s: coefficients differ by %g",
-                      b->name, dev);
+        EVS_CHECK_MSG(dev == 0 && a->energy == b->energy, "%s: coefficients differ by %g", b->name,
+                      dev);
     }
 
     /* the per-region ranks survive the file */
@@ -210,8 +209,10 @@ int main(void)
 
     double cub = 0, lin = 0;
     EVS_CHECK_MSG(paste_detail(hi, &cub, &lin) == 0, "paste: %s", evs_error_message());
-    fprintf(stderr, "source frame pasted back: lip box sharpness %.3f of real (cubic), %.3f "
-            "(bilinear)\n", cub, lin);
+    fprintf(stderr,
+            "source frame pasted back: lip box sharpness %.3f of real (cubic), %.3f "
+            "(bilinear)\n",
+            cub, lin);
     EVS_CHECK_MSG(cub > lin + 0.04 && cub < 1.2, "cubic %.3f, bilinear %.3f", cub, lin);
     evs_model_free(&lo);
     evs_model_free(&hi);

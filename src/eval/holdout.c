@@ -1215,9 +1215,8 @@ int evs_eval_run(const char *model, const char *const *videos, int nvideos, cons
         snprintf(res.sys_name[a], sizeof(res.sys_name[a]), "full a=%.2g", o->alphas[a]);
         res.sys_alpha[a] = o->alphas[a];
     }
-    static const char *bn[NBASE] = {"VWS",           "linear",         "PWB",
-                                    "mean-viseme",   "raw appearance", "no context",
-                                    "nearest node"};
+    static const char *bn[NBASE] = {
+        "VWS", "linear", "PWB", "mean-viseme", "raw appearance", "no context", "nearest node"};
     for (int b = 0; b < NBASE; b++) {
         snprintf(res.sys_name[o->nalphas + b], 32, "%s", bn[b]);
         res.sys_alpha[o->nalphas + b] = 0;

@@ -210,11 +210,12 @@ end:
 }
 
 /* The face is resampled from the canonical frame into the output frame
- * with Keys' cubic convolution (a = -1/2) on 4 x 4 taps, not bilinearly:
- * at the sub-pixel offsets of a real warp a bilinear paste kept 69 % of a
- * real lip box's gradient energy on the way canonical -> frame and back,
- * the cubic 78 % (docs/SYNTHESIS.md, "Mouth detail"). The masks stay
- * bilinear: they are smooth, and cubic overshoot would push them past 1. */
+ * with Keys' cubic convolution (a = -1/2) on 4 x 4 taps, not bilinearly: a
+ * real frame warped into the canonical frame (bilinear, as evs build does)
+ * and pasted back at its sub-pixel warp kept 69 % of its lip box's gradient
+ * energy with a bilinear paste, 78 % with this one (docs/SYNTHESIS.md,
+ * "Mouth detail"). The masks stay bilinear: they are smooth, and cubic
+ * overshoot would push them past 1. */
 #define PASTE_TAPS 16
 
 static double keys(double t)
@@ -312,7 +313,7 @@ static int build_paste(EvsRenderer *r)
             r->paste_dst[q] = (int)((size_t)y * r->frame_bg->stride + (size_t)x * 3);
             for (int k = 0; k < PASTE_TAPS; k++)
                 r->paste_src[t0 + k] = ci[k], r->paste_w[t0 + k] = a * cw[k],
-                                 r->paste_off[t0 + k] = canon_off(r, ci[k]);
+                                  r->paste_off[t0 + k] = canon_off(r, ci[k]);
             const uint8_t *px = r->frame_bg->data + r->paste_dst[q];
             for (int c = 0; c < 3; c++)
                 r->paste_bg[3 * q + c] = (1 - a) * px[c] * (1.0f / 255.0f);
@@ -746,7 +747,8 @@ int evs_renderer_onto(EvsRenderer *self, const EvsImage *canon, const EvsWarp *w
                 s[0] += cw[k] * p[0], s[1] += cw[k] * p[1], s[2] += cw[k] * p[2];
             }
             for (int c = 0; c < 3; c++) {
-                float f = u8 ? EVS_IMG_U8(frame, x, y, c) * (1.0f / 255.0f) : EVS_IMG_F(frame, x, y, c);
+                float f =
+                    u8 ? EVS_IMG_U8(frame, x, y, c) * (1.0f / 255.0f) : EVS_IMG_F(frame, x, y, c);
                 float t = s[c] < 0 ? 0 : s[c] > 1 ? 1 : s[c];
                 t = a * t + (1 - a) * f;
                 if (u8) {
