@@ -62,8 +62,9 @@ static int run(int argc, char **argv)
         goto end;
     if ((rc = evs_model_save(m, out)) < 0)
         goto end;
+    int other = m->mouth == 0 && m->nregions > 1 ? 1 : 0;
     evs_info("%s: %d videos, %d frames kept, %d lost, %d units; K = %d, mouth K = %d\n", out,
-             m->nclips, m->nframes, m->lost_frames, m->nunits, m->regions[0].rank,
+             m->nclips, m->nframes, m->lost_frames, m->nunits, m->regions[other].rank,
              m->regions[m->mouth].rank);
 end:
     evs_model_free(&m);

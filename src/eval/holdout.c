@@ -33,7 +33,9 @@
  * would dilute the detail measures. Checked on GRID s1 registered frames. */
 static const double LIP_BOX[4] = {0.28, 0.72, 0.69, 0.97};
 /* Dark (open mouth) pixels: luma below this fraction of the lip box's mean
- * luma. The GRID s1 mouth interior is under half the skin's luma. */
+ * luma. Relative, so a session's lighting moves the threshold with the
+ * image; at 0.5 only the darkest core of GRID s1 openings counted (0.36 %
+ * of the lip box against 1.2 % at 0.6, two held-out clips). */
 #define DARK_REL 0.6
 
 enum { SYS_VWS, SYS_LINEAR, SYS_PWB, SYS_MEANVIS, SYS_RAW, SYS_NOCTX, SYS_SNAP, NBASE };
@@ -746,14 +748,9 @@ static int score_clip(Ctx *x, EvsEvalResult *res, int ci, Clip *c, Clip **others
     ec->real_residual = rres / nv;
     {
         double sh = 0, dk = 0;
-        for (int f = 0; f < n; f++) {
-            double a = NAN, b = NAN;
-            if (!valid[f])
-                continue;
-            evs_eval_image_sharpness(c->canon[f], x->lip_mask, &a);
-            evs_eval_image_dark(c->canon[f], x->lip_mask, DARK_REL, &b);
-            sh += a, dk += b;
-        }
+        for (int f = 0; f < n; f++)
+            if (valid[f])
+                detail(x, c->canon[f], &sh, &dk);
         ec->real_sharp = sh / nv, ec->real_dark = dk / nv;
     }
     ec->real_diff_energy = ndiff ? rdiff / ndiff : NAN;
