@@ -50,6 +50,11 @@ struct EvsRenderer {
     int *paste_src;  /* PASTE_TAPS canonical pixel indices per pixel */
     int *paste_off;  /* the same taps as float offsets, like RegionMask.off */
     float *paste_w;  /* PASTE_TAPS weights per pixel (sum = alpha) */
+    /* the same taps, separably: when a pixel's 4 x 4 block lies inside the
+     * canonical frame (no border clamp), the float offset of its top-left
+     * tap, else -1; 4 column and 4 row weights (the rows times alpha) */
+    int *paste_base;
+    float *paste_wx, *paste_wy;
     float *paste_bg; /* 3 per pixel: (1 - alpha) x the frame's colour */
     int paste_x0, paste_y0, paste_x1, paste_y1; /* their bounding box, [x0, x1) */
     /* Textures of keyed regions (evs_renderer_face_keyed), direct-mapped by
@@ -284,7 +289,11 @@ static int build_paste(EvsRenderer *r)
     r->paste_w = malloc(sizeof(float) * PASTE_TAPS * cap);
     r->paste_off = malloc(sizeof(int) * PASTE_TAPS * cap);
     r->paste_bg = malloc(sizeof(float) * 3 * cap);
-    if (!r->paste_dst || !r->paste_src || !r->paste_w || !r->paste_off || !r->paste_bg)
+    r->paste_base = malloc(sizeof(int) * cap);
+    r->paste_wx = malloc(sizeof(float) * 4 * cap);
+    r->paste_wy = malloc(sizeof(float) * 4 * cap);
+    if (!r->paste_dst || !r->paste_src || !r->paste_w || !r->paste_off || !r->paste_bg ||
+        !r->paste_base || !r->paste_wx || !r->paste_wy)
         return evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
     for (int y = 0; y < FH; y++)
         for (int x = 0; x < FW; x++) {
@@ -314,6 +323,16 @@ static int build_paste(EvsRenderer *r)
             for (int k = 0; k < PASTE_TAPS; k++)
                 r->paste_src[t0 + k] = ci[k], r->paste_w[t0 + k] = a * cw[k],
                                   r->paste_off[t0 + k] = canon_off(r, ci[k]);
+            {
+                double uc = u < 0 ? 0 : u > W - 1 ? W - 1 : u, vc = v < 0 ? 0 : v > H - 1 ? H - 1 : v;
+                int bx = (int)floor(uc) - 1, by = (int)floor(vc) - 1;
+                int inside = bx >= 0 && by >= 0 && bx + 3 <= W - 1 && by + 3 <= H - 1;
+                r->paste_base[q] = inside ? canon_off(r, by * W + bx) : -1;
+                for (int i = 0; i < 4; i++) {
+                    r->paste_wx[4 * q + i] = (float)keys(uc - (bx + i));
+                    r->paste_wy[4 * q + i] = (float)(a * keys(vc - (by + i)));
+                }
+            }
             const uint8_t *px = r->frame_bg->data + r->paste_dst[q];
             for (int c = 0; c < 3; c++)
                 r->paste_bg[3 * q + c] = (1 - a) * px[c] * (1.0f / 255.0f);
@@ -344,6 +363,9 @@ void evs_renderer_free(EvsRenderer **self)
     evs_image_free(&r->frame_bg);
     free(r->paste_dst);
     free(r->paste_src);
+    free(r->paste_base);
+    free(r->paste_wx);
+    free(r->paste_wy);
     free(r->paste_w);
     free(r->paste_off);
     free(r->paste_bg);
@@ -627,6 +649,45 @@ int evs_renderer_face_keyed(EvsRenderer *self, const float *const *coeffs, const
     return 0;
 }
 
+/* The paste's inner loop, separably: four rows of 12 contiguous floats
+ * (4 pixels x RGB) weighted into one, then the 4 columns. 60 multiply-adds
+ * instead of 48, but on contiguous rows that vectorise, where the 16-tap
+ * gather did not: the cubic paste was 14 % of a 30-s synthesis' CPU. */
+__attribute__((target_clones("avx2", "default"), optimize("vect-cost-model=dynamic"))) static void
+paste_separable(const EvsRenderer *self, const float *cf, size_t cstride, uint8_t *out)
+{
+    for (int q = 0; q < self->npaste; q++) {
+        const float *b = self->paste_bg + 3 * q;
+        float v[3] = {b[0], b[1], b[2]};
+        int base = self->paste_base[q];
+        if (base >= 0) {
+            const float *wx = self->paste_wx + 4 * q, *wy = self->paste_wy + 4 * q;
+            float acc[12] = {0};
+            for (int j = 0; j < 4; j++) {
+                const float *row = cf + base + (size_t)j * cstride;
+                for (int t = 0; t < 12; t++)
+                    acc[t] += wy[j] * row[t];
+            }
+            for (int i = 0; i < 4; i++)
+                v[0] += wx[i] * acc[3 * i], v[1] += wx[i] * acc[3 * i + 1],
+                    v[2] += wx[i] * acc[3 * i + 2];
+        } else {
+            /* a block clamped at the frame border: the 16 taps as listed */
+            const int *o = self->paste_off + (size_t)q * PASTE_TAPS;
+            const float *w = self->paste_w + (size_t)q * PASTE_TAPS;
+            for (int k = 0; k < PASTE_TAPS; k++) {
+                const float *ck = cf + o[k];
+                v[0] += w[k] * ck[0], v[1] += w[k] * ck[1], v[2] += w[k] * ck[2];
+            }
+        }
+        uint8_t *px = out + self->paste_dst[q];
+        for (int c = 0; c < 3; c++) {
+            float t = v[c] * 255.0f + 0.5f;
+            px[c] = (uint8_t)(t < 0 ? 0 : t > 255 ? 255 : t);
+        }
+    }
+}
+
 int evs_renderer_frame(EvsRenderer *self, const EvsImage *canon, EvsImage *frame)
 {
     return evs_renderer_frame_update(self, canon, frame, 0);
@@ -660,20 +721,7 @@ int evs_renderer_frame_update(EvsRenderer *self, const EvsImage *canon, EvsImage
     if (canon->stride == self->bg->stride) {
         /* the common case, with the taps' offsets precomputed; the sums
          * run in the same order as the general loop below */
-        for (int q = 0; q < self->npaste; q++) {
-            const int *o = self->paste_off + (size_t)q * PASTE_TAPS;
-            const float *w = self->paste_w + (size_t)q * PASTE_TAPS, *b = self->paste_bg + 3 * q;
-            uint8_t *px = frame->data + self->paste_dst[q];
-            float v[3] = {b[0], b[1], b[2]};
-            for (int k = 0; k < PASTE_TAPS; k++) {
-                const float *ck = cf + o[k];
-                v[0] += w[k] * ck[0], v[1] += w[k] * ck[1], v[2] += w[k] * ck[2];
-            }
-            for (int c = 0; c < 3; c++) {
-                float t = v[c] * 255.0f + 0.5f;
-                px[c] = (uint8_t)(t < 0 ? 0 : t > 255 ? 255 : t);
-            }
-        }
+        paste_separable(self, cf, cstride, frame->data);
         return 0;
     }
     for (int q = 0; q < self->npaste; q++) {
