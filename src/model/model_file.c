@@ -430,10 +430,16 @@ static void *get_array(Cur *c, size_t n, size_t size, const Field *f, int nf, in
     /* Plain word arrays, most of the file's bytes, skip the per-field walk
      * (it cost a fifth more load time). */
     if (nf == 1 && f[0].count == 1 && type_bytes(f[0].type) == 4 && size == 4) {
+#if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__
+        /* the file's byte order is the host's: one copy */
+        memcpy(v, c->p + c->off, 4 * n);
+        c->off += 4 * n;
+#else
         for (size_t i = 0; i < n; i++, c->off += 4) {
             uint32_t w = rd_u32(c->p + c->off);
             memcpy(v + 4 * i, &w, 4);
         }
+#endif
         return v;
     }
     for (size_t i = 0; i < n; i++)

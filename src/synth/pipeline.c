@@ -34,7 +34,9 @@ struct EvsSynth {
     EvsGeoTable *table;     /* unit-pair geodesics, or NULL (too many units) */
     EvsSynthPlan *streaming; /* a plan still being planned: it borrows the pools */
     unsigned rendered_look;  /* plan->look the renderer's cached textures are of */
-    int64_t *keys;           /* scratch: texture key per region */
+    int64_t *keys;           /* scratch: 2 texture keys per region */
+    float *tw;               /* scratch: blend weight per region */
+    float **coef_a, **coef_b; /* scratch: the two vectors a region blends */
     int nnodes, *g2f, *f2g; /* graph node <-> model frame (outliers are no node) */
     float **coef;           /* scratch: one vector per region */
     /* Per-recording appearance (docs/SYNTHESIS.md): off[r] is rank x nclips,
@@ -111,6 +113,10 @@ void evs_synth_free(EvsSynth **self)
     for (int r = 0; r < s->m->nregions; r++) {
         if (s->coef)
             free(s->coef[r]);
+        if (s->coef_a)
+            free(s->coef_a[r]);
+        if (s->coef_b)
+            free(s->coef_b[r]);
         if (s->xn)
             free(s->xn[r]);
         if (s->off)
@@ -120,6 +126,9 @@ void evs_synth_free(EvsSynth **self)
     }
     free(s->ctx);
     free(s->keys);
+    free(s->tw);
+    free(s->coef_a);
+    free(s->coef_b);
     free(s->pool_key);
     free(s->pool_off);
     free(s->pool_nodes);
@@ -392,14 +401,19 @@ int evs_synth_new(EvsSynth **out, const EvsModel *m, const EvsSynthParams *p)
     s->run_lo = malloc(sizeof(int) * nn), s->run_hi = malloc(sizeof(int) * nn);
     s->edge_lo = malloc(sizeof(int) * nn), s->edge_hi = malloc(sizeof(int) * nn);
     s->coef = calloc((size_t)m->nregions, sizeof(float *));
-    s->keys = malloc(sizeof(int64_t) * (size_t)m->nregions);
-    if (!s->keys || !s->cand_off || !s->cand || !s->fixed || !s->run_lo || !s->run_hi || !s->edge_lo ||
+    s->keys = malloc(sizeof(int64_t) * 2 * (size_t)m->nregions);
+    s->tw = malloc(sizeof(float) * (size_t)m->nregions);
+    s->coef_a = calloc((size_t)m->nregions, sizeof(float *));
+    s->coef_b = calloc((size_t)m->nregions, sizeof(float *));
+    if (!s->keys || !s->tw || !s->coef_a || !s->coef_b || !s->cand_off || !s->cand || !s->fixed || !s->run_lo || !s->run_hi || !s->edge_lo ||
         !s->edge_hi || !s->coef) {
         rc = evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
         goto end;
     }
     for (int r = 0; r < m->nregions; r++)
-        if (!(s->coef[r] = malloc(sizeof(float) * (size_t)(m->regions[r].rank + 1)))) {
+        if (!(s->coef[r] = malloc(sizeof(float) * (size_t)(m->regions[r].rank + 1))) ||
+            !(s->coef_a[r] = malloc(sizeof(float) * (size_t)(m->regions[r].rank + 1))) ||
+            !(s->coef_b[r] = malloc(sizeof(float) * (size_t)(m->regions[r].rank + 1)))) {
             rc = evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
             goto end;
         }
@@ -971,20 +985,29 @@ int evs_synth_render(EvsSynth *self, const EvsSynthPlan *plan, int f, EvsImage *
                         plan->ready);
     /* a region showing one real frame (t = 0: the upper-face walk at the
      * corpus rate) has that frame's texture each time: keyed by frame */
-    int64_t *keys = self->keys;
+    int64_t *keys = self->keys, *keys_b = self->keys + m->nregions;
+    float *tw = self->tw;
     if (plan->look != self->rendered_look) {
         evs_renderer_forget(self->r);
         self->rendered_look = plan->look;
     }
+    /* and a region between two real frames is the blend of theirs: the
+     * mouth's path visits each node for a few frames */
     for (int r = 0; r < m->nregions; r++) {
         int K = m->regions[r].rank;
         const EvsTrajPoint *t = &plan->traj[r][f];
         evs_traj_eval(t, self->xn[r], K, self->coef[r]);
-        for (int k = 0; k < K; k++)
+        const float *xa = self->xn[r] + (size_t)t->a * K, *xb = self->xn[r] + (size_t)t->b * K;
+        for (int k = 0; k < K; k++) {
             self->coef[r][k] += plan->app[r][k];
-        keys[r] = r != m->mouth && (t->t == 0 || t->a == t->b) ? t->a : -1;
+            self->coef_a[r][k] = xa[k] + plan->app[r][k];
+            self->coef_b[r][k] = xb[k] + plan->app[r][k];
+        }
+        keys[r] = t->a, keys_b[r] = t->b, tw[r] = t->t;
     }
-    return evs_renderer_face_keyed(self->r, (const float *const *)self->coef, keys, canon);
+    return evs_renderer_face_blend(self->r, (const float *const *)self->coef,
+                                   (const float *const *)self->coef_a,
+                                   (const float *const *)self->coef_b, tw, keys, keys_b, canon);
 }
 
 /* ------------------------------------------------------------ the run */

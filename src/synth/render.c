@@ -28,6 +28,7 @@ struct EvsRenderer {
     EvsRenderOpts o;
     RegionMask *rm;
     float *tex;     /* scratch: largest region texture */
+    float *tmix;    /* scratch: a blend of two cached textures */
     EvsImage *bg;   /* RGBF: background * (1 - Pi) */
     EvsImage *blur; /* RGBF scratch: the horizontal pass of the PSF blur */
     int nring;
@@ -350,6 +351,7 @@ void evs_renderer_free(EvsRenderer **self)
             free(r->rm[i].w), free(r->rm[i].off);
     free(r->rm);
     free(r->tex);
+    free(r->tmix);
     free(r->ring_pix);
     free(r->ring_w);
     free(r->ring_val);
@@ -424,7 +426,8 @@ int evs_renderer_new(EvsRenderer **out, const EvsModel *m, const EvsRenderOpts *
             q->w[k] = w;
         }
     }
-    if (!(r->tex = malloc(sizeof(float) * (size_t)(maxdim + 1)))) {
+    if (!(r->tex = malloc(sizeof(float) * (size_t)(maxdim + 1))) ||
+        !(r->tmix = malloc(sizeof(float) * (size_t)(maxdim + 1)))) {
         rc = evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
         goto end;
     }
@@ -557,6 +560,37 @@ static int region_texture(EvsRenderer *self, int i, const float *coeffs, int64_t
     return rc;
 }
 
+/* Region i's texture for the blend (1 - t) x_a + t x_b of two keyed
+ * vectors: the same blend of their cached textures (U c + m is affine), so
+ * a path through the same real frames reconstructs each of them once. c is
+ * the blended vector itself, reconstructed when the keys cannot be used. */
+static int region_blend(EvsRenderer *self, int i, const float *c, const float *ca,
+                        const float *cb, float t, int64_t ka, int64_t kb, const float **tex)
+{
+    if (t == 0 || (ka >= 0 && ka == kb))
+        return region_texture(self, i, ka >= 0 ? ca : c, ka, tex);
+    if (ka < 0 || kb < 0 || !self->tc_tex || !self->tc_tex[i])
+        return region_texture(self, i, c, -1, tex);
+    const float *A, *B;
+    int rc = region_texture(self, i, ca, ka, &A);
+    if (rc < 0)
+        return rc;
+    if (kb % self->tc_slots == ka % self->tc_slots) {
+        /* b would evict a: reconstruct it aside */
+        B = self->tex;
+        rc = evs_model_reconstruct_region(self->m, i, cb, self->tex);
+    } else {
+        rc = region_texture(self, i, cb, kb, &B);
+    }
+    if (rc < 0)
+        return rc;
+    size_t dim = 3 * (size_t)self->m->regions[i].npix;
+    for (size_t d = 0; d < dim; d++)
+        self->tmix[d] = (1 - t) * A[d] + t * B[d];
+    *tex = self->tmix;
+    return 0;
+}
+
 /* Room for keyed textures, made on first use; none (plain reconstruction)
  * for regions that would not fit. */
 static void cache_init(EvsRenderer *self)
@@ -605,6 +639,13 @@ int evs_renderer_face(EvsRenderer *self, const float *const *coeffs, EvsImage *c
 int evs_renderer_face_keyed(EvsRenderer *self, const float *const *coeffs, const int64_t *keys,
                             EvsImage *canon)
 {
+    return evs_renderer_face_blend(self, coeffs, NULL, NULL, NULL, keys, NULL, canon);
+}
+
+int evs_renderer_face_blend(EvsRenderer *self, const float *const *coeffs, const float *const *ca,
+                            const float *const *cb, const float *t, const int64_t *ka,
+                            const int64_t *kb, EvsImage *canon)
+{
     const EvsModel *m = self->m;
     int rc, W = m->width, H = m->height;
     if (!canon || canon->fmt != EVS_PIX_RGBF || canon->width != W || canon->height != H)
@@ -613,12 +654,16 @@ int evs_renderer_face_keyed(EvsRenderer *self, const float *const *coeffs, const
         memcpy(EVS_IMG_ROW(canon, y), EVS_IMG_ROW(self->bg, y), sizeof(float) * 3 * W);
     int fast = canon->stride == self->bg->stride;
     float *cf = (float *)canon->data;
-    if (keys && !self->tc_slots)
+    if (ka && !self->tc_slots)
         cache_init(self);
     for (int i = 0; i < m->nregions; i++) {
         const RegionMask *q = &self->rm[i];
         const float *tex;
-        if ((rc = region_texture(self, i, coeffs[i], keys ? keys[i] : -1, &tex)) < 0)
+        if (ca && cb && t && kb)
+            rc = region_blend(self, i, coeffs[i], ca[i], cb[i], t[i], ka[i], kb[i], &tex);
+        else
+            rc = region_texture(self, i, coeffs[i], ka ? ka[i] : -1, &tex);
+        if (rc < 0)
             return rc;
         for (int k = 0; k < q->npix; k++) {
             float w = q->w[k];

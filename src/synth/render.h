@@ -40,6 +40,14 @@ int evs_renderer_face(EvsRenderer *self, const float *const *coeffs, EvsImage *c
  *  @param keys nregions keys, or NULL (= evs_renderer_face) */
 int evs_renderer_face_keyed(EvsRenderer *self, const float *const *coeffs, const int64_t *keys,
                             EvsImage *canon);
+/** evs_renderer_face where region r is the blend (1 - t[r]) ca[r] + t[r] cb[r]
+ *  (= coeffs[r]) of two keyed vectors (keys ka[r], kb[r] as in
+ *  evs_renderer_face_keyed): drawn as the same blend of their cached
+ *  textures, which U c + m being affine makes equal up to float rounding.
+ *  A region with a key -1 is reconstructed from coeffs[r]. */
+int evs_renderer_face_blend(EvsRenderer *self, const float *const *coeffs, const float *const *ca,
+                            const float *const *cb, const float *t, const int64_t *ka,
+                            const int64_t *kb, EvsImage *canon);
 /** Drop every keyed texture (the vectors behind the keys changed). */
 void evs_renderer_forget(EvsRenderer *self);
 /** Paste a canonical face into the model's real source frame (its own
