@@ -78,6 +78,60 @@ int main(void)
     EVS_CHECK_MSG(checked == nframes && same == nframes, "%d of %d frames equal (%d read)", same,
                   nframes, checked);
 
+    /* cached textures blended (evs_synth_render) against the blended
+     * vector reconstructed (evs_renderer_face): equal to float rounding;
+     * also when the second key collides with the first's cache slot */
+    {
+        EvsImage *ref = NULL;
+        double worst = 0, worst_collide = 0;
+        int R = mm ? mm->nregions : 0;
+        float *c[16], *ca[16], *cb[16], tw[16];
+        int64_t ka[16], kb[16];
+        for (int r = 0; r < R; r++) {
+            int K = mm->regions[r].rank;
+            c[r] = malloc(sizeof(float) * K), ca[r] = malloc(sizeof(float) * K),
+            cb[r] = malloc(sizeof(float) * K);
+        }
+        EVS_CHECK(canon && evs_image_alloc(&ref, mm->width, mm->height, EVS_PIX_RGBF) == 0);
+        EvsRenderer *rr = s ? evs_synth_renderer(s) : NULL;
+        const size_t nf = ref ? (size_t)ref->height * ref->stride / sizeof(float) : 0;
+        for (int k = 0; rr && ref && k < nframes; k++) {
+            for (int r = 0; r < R; r++) {
+                int K = mm->regions[r].rank;
+                const EvsTrajPoint *t = &plan->traj[r][k];
+                const float *x = evs_synth_coeffs(s, r);
+                evs_traj_eval(t, x, K, c[r]);
+                for (int j = 0; j < K; j++) {
+                    c[r][j] += plan->app[r][j];
+                    ca[r][j] = x[(size_t)t->a * K + j] + plan->app[r][j];
+                    cb[r][j] = x[(size_t)t->b * K + j] + plan->app[r][j];
+                }
+                ka[r] = t->a, kb[r] = t->b, tw[r] = t->t;
+            }
+            EVS_CHECK(evs_renderer_face(rr, (const float *const *)c, ref) == 0);
+            EVS_CHECK(evs_synth_render(s, plan, k, canon) == 0);
+            for (size_t i = 0; i < nf; i++)
+                worst = fmax(worst, fabs(((float *)canon->data)[i] - ((float *)ref->data)[i]));
+            for (int r = 0; r < R; r++)
+                kb[r] = ka[r] + 256 * 1000003LL; /* another vector's key, same slot */
+            for (int r = 0; r < R; r++)
+                memcpy(cb[r], ca[r], sizeof(float) * mm->regions[r].rank), tw[r] = 0.5f;
+            EVS_CHECK(evs_renderer_face_blend(rr, (const float *const *)ca,
+                                              (const float *const *)ca, (const float *const *)cb,
+                                              tw, ka, kb, canon) == 0);
+            EVS_CHECK(evs_renderer_face(rr, (const float *const *)ca, ref) == 0);
+            for (size_t i = 0; i < nf; i++)
+                worst_collide =
+                    fmax(worst_collide, fabs(((float *)canon->data)[i] - ((float *)ref->data)[i]));
+        }
+        fprintf(stderr, "blend of cached textures vs reconstruction: max |diff| %.2g (%.2g with "
+                        "colliding keys)\n", worst, worst_collide);
+        EVS_CHECK(nframes > 0 && worst < 1e-5 && worst_collide < 1e-5);
+        for (int r = 0; r < R; r++)
+            free(c[r]), free(ca[r]), free(cb[r]);
+        evs_image_free(&ref);
+    }
+
     /* a model without a source frame fails in the render thread: the
      * message reaches the caller, and no output is left behind */
     free(m->source_frame);
