@@ -24,9 +24,10 @@ struct EvsVideoWriter {
     AVPacket *pkt;
     struct SwsContext *sws;
     int64_t nframes;
-    /* PCM not yet encoded, interleaved; asent counts samples given to AAC. */
+    /* PCM not yet encoded, interleaved, from sample pcm_off of the buffer;
+     * asent counts samples given to AAC. */
     float *pcm;
-    int64_t pcm_n, pcm_cap, asent, audio_in;
+    int64_t pcm_off, pcm_n, pcm_cap, asent, audio_in;
     /* swscale's SIMD loads may read past the last pixel, so the caller's
      * frame is copied into a buffer with slack first. */
     uint8_t *scratch;
@@ -125,6 +126,9 @@ static int open_audio(EvsVideoWriter *w)
     e->time_base = (AVRational){1, w->o.audio_rate};
     if (w->oc->oformat->flags & AVFMT_GLOBALHEADER)
         e->flags |= AV_CODEC_FLAG_GLOBAL_HEADER;
+    const char *coder = getenv("EVS_AAC_CODER");
+    if (coder && *coder)
+        av_opt_set(e->priv_data, "aac_coder", coder, 0);
     int rc = avcodec_open2(e, c, NULL);
     if (rc < 0)
         return fail_av(w, rc, "cannot open the AAC encoder");
@@ -214,15 +218,19 @@ static int encode_audio_frame(EvsVideoWriter *w, int n)
     if ((rc = av_frame_make_writable(w->aframe)) < 0)
         return fail_av(w, rc, "audio frame");
     w->aframe->nb_samples = n;
+    const float *src = w->pcm + (size_t)w->pcm_off * ch;
     for (int c = 0; c < ch; c++) {
         float *d = (float *)w->aframe->data[c];
         for (int i = 0; i < n; i++)
-            d[i] = w->pcm[(size_t)i * ch + c];
+            d[i] = src[(size_t)i * ch + c];
     }
     w->aframe->pts = w->asent;
     w->asent += n;
+    /* consumed from the head; the buffer is compacted when audio is added
+     * (moving the rest down per AAC frame made a 30-s track cost 3 GB of
+     * copies) */
+    w->pcm_off += n;
     w->pcm_n -= n;
-    memmove(w->pcm, w->pcm + (size_t)n * ch, sizeof(float) * (size_t)(w->pcm_n * ch));
     if ((rc = avcodec_send_frame(w->aenc, w->aframe)) < 0)
         return fail_av(w, rc, "audio encoder error");
     return drain(w, w->aenc, w->ast);
@@ -362,6 +370,10 @@ int evs_video_writer_add_audio(EvsVideoWriter *self, const float *pcm, int64_t n
     if (nsamples <= 0)
         return 0;
     int ch = w->o.audio_channels;
+    if (w->pcm_off > 0) {
+        memmove(w->pcm, w->pcm + (size_t)w->pcm_off * ch, sizeof(float) * (size_t)(w->pcm_n * ch));
+        w->pcm_off = 0;
+    }
     if (w->pcm_n + nsamples > w->pcm_cap) {
         int64_t nc = w->pcm_cap ? w->pcm_cap : 1 << 15;
         while (nc < w->pcm_n + nsamples)
