@@ -10,6 +10,8 @@
 #include <libavutil/channel_layout.h>
 #include <libavutil/opt.h>
 #include <libswscale/swscale.h>
+#include <pthread.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -36,7 +38,20 @@ struct EvsVideoWriter {
      * RGB path), so a frame that changed only inside a rectangle needs
      * only that converted */
     const uint8_t *yuv_of;
+    /* AAC on its own thread: FFmpeg's encoder costs about as much CPU as
+     * x264's frame submission, and on the encoding thread it held the whole
+     * run back (docs/BENCHMARKS.md, synth). mu guards the PCM buffer, the
+     * muxer and the fields below; the worker encodes up to auntil. */
+    int athread, astop, arc, mu_init;
+    int64_t auntil;
+    pthread_t ath;
+    pthread_mutex_t mu;
+    pthread_cond_t cv;
+    AVPacket *apkt;
+    char amsg[512];
 };
+
+static void *audio_main(void *arg);
 
 static int fail_av(EvsVideoWriter *w, int averr, const char *what)
 {
@@ -47,15 +62,20 @@ static int fail_av(EvsVideoWriter *w, int averr, const char *what)
 /* Drain an encoder into the muxer. */
 static int drain(EvsVideoWriter *w, AVCodecContext *enc, AVStream *st)
 {
+    AVPacket *pkt = enc == w->aenc && w->apkt ? w->apkt : w->pkt;
     for (;;) {
-        int rc = avcodec_receive_packet(enc, w->pkt);
+        int rc = avcodec_receive_packet(enc, pkt);
         if (rc == AVERROR(EAGAIN) || rc == AVERROR_EOF)
             return 0;
         if (rc < 0)
             return fail_av(w, rc, "encoder error");
-        av_packet_rescale_ts(w->pkt, enc->time_base, st->time_base);
-        w->pkt->stream_index = st->index;
-        rc = av_interleaved_write_frame(w->oc, w->pkt);
+        av_packet_rescale_ts(pkt, enc->time_base, st->time_base);
+        pkt->stream_index = st->index;
+        if (w->athread)
+            pthread_mutex_lock(&w->mu);
+        rc = av_interleaved_write_frame(w->oc, pkt);
+        if (w->athread)
+            pthread_mutex_unlock(&w->mu);
         if (rc < 0)
             return fail_av(w, rc, "write error");
     }
@@ -204,6 +224,20 @@ int evs_video_writer_new(EvsVideoWriter **out, const char *path, const EvsWriter
         rc = fail_av(w, rc, "cannot write the header");
         goto end;
     }
+    if (w->aenc && !getenv("EVS_AUDIO_INLINE")) {
+        pthread_mutex_init(&w->mu, NULL);
+        pthread_cond_init(&w->cv, NULL);
+        w->mu_init = 1;
+        if (!(w->apkt = av_packet_alloc())) {
+            rc = evs_fail(EVS_ERR_NOMEM, "media", "out of memory");
+            goto end;
+        }
+        /* set first: the thread reads it; without a thread the audio is
+         * encoded inline, as before */
+        w->athread = 1;
+        if (pthread_create(&w->ath, NULL, audio_main, w) != 0)
+            w->athread = 0;
+    }
 end:
     if (rc < 0)
         evs_video_writer_free(&w);
@@ -211,7 +245,9 @@ end:
     return rc;
 }
 
-/* Encode one AAC frame of @p n samples from the head of the PCM buffer. */
+/* Encode one AAC frame of @p n samples from the head of the PCM buffer
+ * (with the audio thread running, called with mu held; it is released
+ * while the frame is encoded). */
 static int encode_audio_frame(EvsVideoWriter *w, int n)
 {
     int ch = w->o.audio_channels, rc;
@@ -231,9 +267,67 @@ static int encode_audio_frame(EvsVideoWriter *w, int n)
      * copies) */
     w->pcm_off += n;
     w->pcm_n -= n;
+    int threaded = w->athread;
+    if (threaded)
+        pthread_mutex_unlock(&w->mu);
     if ((rc = avcodec_send_frame(w->aenc, w->aframe)) < 0)
-        return fail_av(w, rc, "audio encoder error");
-    return drain(w, w->aenc, w->ast);
+        rc = fail_av(w, rc, "audio encoder error");
+    else
+        rc = drain(w, w->aenc, w->ast);
+    if (threaded)
+        pthread_mutex_lock(&w->mu);
+    return rc;
+}
+
+static void *audio_main(void *arg)
+{
+    EvsVideoWriter *w = arg;
+    int fs = w->aenc->frame_size;
+    pthread_mutex_lock(&w->mu);
+    for (;;) {
+        if (w->pcm_n >= fs && w->asent + fs <= w->auntil) {
+            int rc = encode_audio_frame(w, fs);
+            if (rc < 0) {
+                const char *m = evs_error_message();
+                snprintf(w->amsg, sizeof(w->amsg), "%s", m ? m : evs_strerror(rc));
+                w->arc = rc;
+                break;
+            }
+            continue;
+        }
+        if (w->astop)
+            break;
+        pthread_cond_wait(&w->cv, &w->mu);
+    }
+    pthread_cond_broadcast(&w->cv);
+    pthread_mutex_unlock(&w->mu);
+    return NULL;
+}
+
+/* Tell the audio thread how far the video is. */
+static void audio_until(EvsVideoWriter *w, int64_t until)
+{
+    pthread_mutex_lock(&w->mu);
+    w->auntil = until;
+    pthread_cond_signal(&w->cv);
+    pthread_mutex_unlock(&w->mu);
+}
+
+/* Stop the audio thread once it has encoded what it may; @return its error,
+ * its message recorded in this thread. */
+static int audio_stop(EvsVideoWriter *w)
+{
+    if (!w->athread)
+        return 0;
+    pthread_mutex_lock(&w->mu);
+    w->astop = 1;
+    pthread_cond_signal(&w->cv);
+    pthread_mutex_unlock(&w->mu);
+    pthread_join(w->ath, NULL);
+    w->athread = 0;
+    if (w->arc < 0)
+        return evs_fail(w->arc, "media", "%s", w->amsg);
+    return 0;
 }
 
 /* Encode the buffered audio that lies before @p until (in samples). */
@@ -355,7 +449,9 @@ encode:
     }
     if ((rc = drain(w, w->venc, w->vst)) < 0)
         goto end;
-    if (w->aenc)
+    if (w->athread)
+        audio_until(w, video_time_in_samples(w, w->nframes));
+    else if (w->aenc)
         rc = pump_audio(w, video_time_in_samples(w, w->nframes));
 end:
     evs_image_free(&tmp);
@@ -369,7 +465,9 @@ int evs_video_writer_add_audio(EvsVideoWriter *self, const float *pcm, int64_t n
         return evs_fail(EVS_ERR_INVAL, "media", "%s: writer was opened without audio", w->path);
     if (nsamples <= 0)
         return 0;
-    int ch = w->o.audio_channels;
+    int ch = w->o.audio_channels, rc = 0;
+    if (w->athread)
+        pthread_mutex_lock(&w->mu);
     if (w->pcm_off > 0) {
         memmove(w->pcm, w->pcm + (size_t)w->pcm_off * ch, sizeof(float) * (size_t)(w->pcm_n * ch));
         w->pcm_off = 0;
@@ -379,15 +477,23 @@ int evs_video_writer_add_audio(EvsVideoWriter *self, const float *pcm, int64_t n
         while (nc < w->pcm_n + nsamples)
             nc *= 2;
         float *np = realloc(w->pcm, sizeof(float) * (size_t)(nc * ch));
-        if (!np)
-            return evs_fail(EVS_ERR_NOMEM, "media", "out of memory for audio");
+        if (!np) {
+            rc = evs_fail(EVS_ERR_NOMEM, "media", "out of memory for audio");
+            goto end;
+        }
         w->pcm = np;
         w->pcm_cap = nc;
     }
     memcpy(w->pcm + w->pcm_n * ch, pcm, sizeof(float) * (size_t)(nsamples * ch));
     w->pcm_n += nsamples;
     w->audio_in += nsamples;
-    return pump_audio(w, video_time_in_samples(w, w->nframes));
+end:
+    if (w->athread) {
+        pthread_cond_signal(&w->cv);
+        pthread_mutex_unlock(&w->mu);
+        return rc;
+    }
+    return rc < 0 ? rc : pump_audio(w, video_time_in_samples(w, w->nframes));
 }
 
 /* Make the audio exactly as long as the video, then encode all of it. */
@@ -439,6 +545,9 @@ int evs_video_writer_finish(EvsVideoWriter **self)
     }
     if ((rc = drain(w, w->venc, w->vst)) < 0)
         goto end;
+    /* the rest of the audio (padding, the last frame, the flush) here */
+    if ((rc = audio_stop(w)) < 0)
+        goto end;
     if (w->aenc && (rc = finish_audio(w)) < 0)
         goto end;
     if ((rc = av_write_trailer(w->oc)) < 0) {
@@ -460,6 +569,15 @@ void evs_video_writer_free(EvsVideoWriter **self)
     if (!self || !*self)
         return;
     EvsVideoWriter *w = *self;
+    if (w->athread) {
+        audio_stop(w);
+        evs_error_clear();
+    }
+    if (w->mu_init) {
+        pthread_mutex_destroy(&w->mu);
+        pthread_cond_destroy(&w->cv);
+    }
+    av_packet_free(&w->apkt);
     if (w->oc) {
         avio_closep(&w->oc->pb);
         avformat_free_context(w->oc);
