@@ -71,6 +71,22 @@ void evs_verbose(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
 /** `evs: warning: <domain>: <msg>` on stderr; silent under --quiet. */
 void evs_warn(const char *domain, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
 
+/* ------------------------------------------------------ CPU dispatch */
+
+/* A function compiled for AVX2 and for the baseline, picked at load time by
+ * an ifunc resolver (same results: the clones only vectorise wider). Off
+ * under ThreadSanitizer, whose runtime is not up yet when resolvers run.
+ * EVS_VECTORISE adds GCC's dynamic cost model (-O2 skips loops of unknown
+ * length). */
+#if defined(__SANITIZE_THREAD__)
+#define EVS_CLONES
+#define EVS_CLONES_VECTORISE __attribute__((optimize("vect-cost-model=dynamic")))
+#else
+#define EVS_CLONES __attribute__((target_clones("avx2", "default")))
+#define EVS_CLONES_VECTORISE                                                                       \
+    __attribute__((target_clones("avx2", "default"), optimize("vect-cost-model=dynamic")))
+#endif
+
 /* -------------------------------------------------------------- progress */
 
 /** Monotonic wall-clock seconds (arbitrary origin), for stage timings. */

@@ -143,7 +143,7 @@ int evs_model_validate(const EvsModel *m, const char *name)
     return 0;
 }
 
-__attribute__((target_clones("avx2", "default"))) int
+EVS_CLONES int
 evs_model_reconstruct_region(const EvsModel *self, int r, const float *c, float *out)
 {
     if (r < 0 || r >= self->nregions)

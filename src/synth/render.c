@@ -118,7 +118,7 @@ static Run *make_runs(const int *pix, int npix, int W, int *nruns)
 /* o[j] = sum_i k[i] in[j + nch i], summed in i order like the per-pixel
  * form, over m floats. */
 /* GCC -O2's "very cheap" vectoriser skips loops of unknown length */
-__attribute__((target_clones("avx2", "default"), optimize("vect-cost-model=dynamic"))) static void
+EVS_CLONES_VECTORISE static void
 conv_span(const float *in, int step, const float *k, int taps, float *o, int m)
 {
     for (int j = 0; j < m; j++)
@@ -698,7 +698,7 @@ int evs_renderer_face_blend(EvsRenderer *self, const float *const *coeffs, const
  * (4 pixels x RGB) weighted into one, then the 4 columns. 60 multiply-adds
  * instead of 48, but on contiguous rows that vectorise, where the 16-tap
  * gather did not: the cubic paste was 14 % of a 30-s synthesis' CPU. */
-__attribute__((target_clones("avx2", "default"), optimize("vect-cost-model=dynamic"))) static void
+EVS_CLONES_VECTORISE static void
 paste_separable(const EvsRenderer *self, const float *cf, size_t cstride, uint8_t *out)
 {
     for (int q = 0; q < self->npaste; q++) {
