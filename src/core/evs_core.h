@@ -213,6 +213,15 @@ int evs_atomic_commit(EvsAtomic **self);
 /** Delete the temporary and free the handle; safe on NULL. */
 void evs_atomic_abort(EvsAtomic **self);
 
+/** Map a regular, non-empty file read-only with its pages populated in one
+ *  call: for files read whole and at once (models, caches) this costs a
+ *  fraction of the page faults of reading into fresh memory.
+ *  @return 0 with *data and *size set, or -1 (not a regular file, empty, or
+ *          the mapping failed; nothing recorded: the caller may read it). */
+int evs_file_map(const char *path, const void **data, size_t *size);
+/** Undo evs_file_map; safe on NULL. */
+void evs_file_unmap(const void *data, size_t size);
+
 /** Bound a cache folder: while the regular files in @p dir whose names
  *  start with one of @p prefixes (NULL-terminated) take more than
  *  @p max_bytes, delete the one used least recently (latest of access and

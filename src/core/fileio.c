@@ -9,6 +9,7 @@
 #include <signal.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/mman.h>
 #include <sys/stat.h>
 #include <time.h>
 #include <unistd.h>
@@ -255,4 +256,27 @@ int evs_cache_prune(const char *dir, const char *const *prefixes, size_t max_byt
     }
     free(v);
     return removed;
+}
+
+int evs_file_map(const char *path, const void **data, size_t *size)
+{
+    int fd = open(path, O_RDONLY);
+    if (fd < 0)
+        return -1;
+    struct stat st;
+    void *map = MAP_FAILED;
+    if (fstat(fd, &st) == 0 && S_ISREG(st.st_mode) && st.st_size > 0)
+        map = mmap(NULL, (size_t)st.st_size, PROT_READ, MAP_PRIVATE | MAP_POPULATE, fd, 0);
+    close(fd);
+    if (map == MAP_FAILED)
+        return -1;
+    *data = map;
+    *size = (size_t)st.st_size;
+    return 0;
+}
+
+void evs_file_unmap(const void *data, size_t size)
+{
+    if (data)
+        munmap((void *)data, size);
 }

@@ -654,6 +654,22 @@ static void detail(const Ctx *x, const EvsImage *im, double *sharp, double *dark
     *sharp += a, *dark += b;
 }
 
+/* One frame's image scores against the real frame, added to acc: mouth
+ * RMSE, PSNR, SSIM, face RMSE, PSNR, SSIM, lip sharpness, lip dark. */
+static void score_frame(const Ctx *x, const EvsImage *real, const EvsImage *cur, double *acc)
+{
+    double v[6];
+    evs_eval_image_rmse(real, cur, x->mouth_mask, &v[0]);
+    evs_eval_image_psnr(real, cur, x->mouth_mask, &v[1]);
+    evs_eval_image_ssim(real, cur, x->mouth_mask, &v[2]);
+    evs_eval_image_rmse(real, cur, x->face_mask, &v[3]);
+    evs_eval_image_psnr(real, cur, x->face_mask, &v[4]);
+    evs_eval_image_ssim(real, cur, x->face_mask, &v[5]);
+    for (int k = 0; k < 6; k++)
+        acc[k] += v[k];
+    detail(x, cur, &acc[6], &acc[7]);
+}
+
 /* The model's limit on this clip: every registered frame projected on
  * every region's basis (eq. 3) and rendered by the full method's renderer,
  * scored as the systems are. Separates what the eigenspaces lose from what
@@ -675,16 +691,7 @@ static int score_oracle(Ctx *x, const Clip *c, const int *valid, EvsEvalScore *s
         if ((rc = evs_renderer_face(evs_synth_renderer(x->full), (const float *const *)x->coef,
                                     cur)) < 0)
             return rc;
-        double v[6];
-        evs_eval_image_rmse(c->canon[f], cur, x->mouth_mask, &v[0]);
-        evs_eval_image_psnr(c->canon[f], cur, x->mouth_mask, &v[1]);
-        evs_eval_image_ssim(c->canon[f], cur, x->mouth_mask, &v[2]);
-        evs_eval_image_rmse(c->canon[f], cur, x->face_mask, &v[3]);
-        evs_eval_image_psnr(c->canon[f], cur, x->face_mask, &v[4]);
-        evs_eval_image_ssim(c->canon[f], cur, x->face_mask, &v[5]);
-        for (int k = 0; k < 6; k++)
-            acc[k] += v[k];
-        detail(x, cur, &acc[6], &acc[7]);
+        score_frame(x, c->canon[f], cur, acc);
         nvs++;
     }
     sc->mouth_rmse = acc[0] / nvs, sc->mouth_psnr = acc[1] / nvs, sc->mouth_ssim = acc[2] / nvs;
@@ -896,16 +903,7 @@ static int score_clip(Ctx *x, EvsEvalResult *res, int ci, Clip *c, Clip **others
             }
             if (!valid[f])
                 continue;
-            double v[6];
-            evs_eval_image_rmse(c->canon[f], cur, x->mouth_mask, &v[0]);
-            evs_eval_image_psnr(c->canon[f], cur, x->mouth_mask, &v[1]);
-            evs_eval_image_ssim(c->canon[f], cur, x->mouth_mask, &v[2]);
-            evs_eval_image_rmse(c->canon[f], cur, x->face_mask, &v[3]);
-            evs_eval_image_psnr(c->canon[f], cur, x->face_mask, &v[4]);
-            evs_eval_image_ssim(c->canon[f], cur, x->face_mask, &v[5]);
-            for (int k = 0; k < 6; k++)
-                acc[k] += v[k];
-            detail(x, cur, &acc[6], &acc[7]);
+            score_frame(x, c->canon[f], cur, acc);
             for (int k = 0; k < K; k++)
                 sv[(size_t)nvs * K + k] = mouth[(size_t)f * K + k];
             s1[nvs] = mouth[(size_t)f * K];

@@ -9,11 +9,7 @@
 #include <libavutil/crc.h>
 #include <stddef.h>
 #include <stdlib.h>
-#include <fcntl.h>
 #include <string.h>
-#include <sys/mman.h>
-#include <sys/stat.h>
-#include <unistd.h>
 
 #define MAGIC "EVSMODEL"
 
@@ -693,20 +689,14 @@ int evs_model_load(const char *path, EvsModel **out)
     char *data = NULL;
     size_t size = 0;
     *out = NULL;
-    /* A regular file is mapped and populated in one call: reading it into a
-     * growing buffer cost a third of the load in page faults and copies. */
-    int fd = open(path, O_RDONLY);
-    struct stat st;
-    if (fd >= 0 && fstat(fd, &st) == 0 && S_ISREG(st.st_mode) && st.st_size > 0) {
-        void *map = mmap(NULL, (size_t)st.st_size, PROT_READ, MAP_PRIVATE | MAP_POPULATE, fd, 0);
-        close(fd);
-        if (map != MAP_FAILED) {
-            int rc = evs_model_parse(map, (size_t)st.st_size, path, out);
-            munmap(map, (size_t)st.st_size);
-            return rc;
-        }
-    } else if (fd >= 0) {
-        close(fd);
+    /* mapped when it can be: reading into a growing buffer cost a third
+     * of the load in page faults and copies */
+    const void *map;
+    size_t len;
+    if (evs_file_map(path, &map, &len) == 0) {
+        int rc = evs_model_parse(map, len, path, out);
+        evs_file_unmap(map, len);
+        return rc;
     }
     int rc = evs_file_read(path, "model", &data, &size);
     if (rc < 0)

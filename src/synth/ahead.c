@@ -38,9 +38,8 @@ static void *ahead_main(void *arg)
         pthread_mutex_unlock(&a->mu);
         if (stop)
             break;
-        int rc = 0;
-        if (f >= a->plan->ready)
-            rc = evs_synth_plan_advance(a->s, a->plan, f);
+        /* a no-op once frame f is planned */
+        int rc = evs_synth_plan_advance(a->s, a->plan, f);
         if (rc >= 0)
             rc = evs_synth_render(a->s, a->plan, f, a->canon);
         /* from its second use a buffer holds a frame: only the face changes */

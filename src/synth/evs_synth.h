@@ -124,7 +124,8 @@ int evs_synth_plan_new(EvsSynth *self, const EvsLabels *phones, double alpha, do
  *  @return 0 or a negative code, as evs_synth_plan_new. */
 int evs_synth_plan_start(EvsSynth *self, const EvsLabels *phones, double alpha, double fps,
                          int nframes, EvsSynthPlan **out);
-/** Plan until frame @p frame is ready (or the plan is complete).
+/** Plan until frame @p frame is ready (or the plan is complete); returns at
+ *  once when it already is.
  *  @return 0 or a negative code; after a failure nothing more is planned. */
 int evs_synth_plan_advance(EvsSynth *self, EvsSynthPlan *plan, int frame);
 void evs_synth_plan_free(EvsSynthPlan **self);

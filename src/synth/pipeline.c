@@ -1326,7 +1326,7 @@ static int run_one(const EvsSynthOpts *o, const EvsModel *m, EvsSynth *s, double
         if (ahead) {
             if ((rc = evs__ahead_get(ahead, f, &out)) < 0)
                 goto end;
-        } else if ((f >= plan->ready && (rc = evs_synth_plan_advance(s, plan, f)) < 0) ||
+        } else if ((rc = evs_synth_plan_advance(s, plan, f)) < 0 ||
                    (rc = evs_synth_render(s, plan, f, canon)) < 0) {
             goto end;
         }

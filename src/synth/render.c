@@ -58,7 +58,7 @@ struct EvsRenderer {
     float *paste_wx, *paste_wy;
     float *paste_bg; /* 3 per pixel: (1 - alpha) x the frame's colour */
     int paste_x0, paste_y0, paste_x1, paste_y1; /* their bounding box, [x0, x1) */
-    /* Textures of keyed regions (evs_renderer_face_keyed), direct-mapped by
+    /* Textures of keyed vectors (evs_renderer_face_blend), direct-mapped by
      * key: the upper face replays real frames, each many times over */
     int tc_slots;
     float **tc_tex;  /* per region: tc_slots textures, or NULL */
@@ -633,13 +633,7 @@ void evs_renderer_forget(EvsRenderer *self)
 
 int evs_renderer_face(EvsRenderer *self, const float *const *coeffs, EvsImage *canon)
 {
-    return evs_renderer_face_keyed(self, coeffs, NULL, canon);
-}
-
-int evs_renderer_face_keyed(EvsRenderer *self, const float *const *coeffs, const int64_t *keys,
-                            EvsImage *canon)
-{
-    return evs_renderer_face_blend(self, coeffs, NULL, NULL, NULL, keys, NULL, canon);
+    return evs_renderer_face_blend(self, coeffs, NULL, NULL, NULL, NULL, NULL, canon);
 }
 
 int evs_renderer_face_blend(EvsRenderer *self, const float *const *coeffs, const float *const *ca,

@@ -33,18 +33,14 @@ int evs_renderer_new(EvsRenderer **out, const EvsModel *model, const EvsRenderOp
  *  @param canon RGBF image of the canonical size, overwritten
  *  @return 0 or a negative code. */
 int evs_renderer_face(EvsRenderer *self, const float *const *coeffs, EvsImage *canon);
-/** evs_renderer_face where region r's texture may be reused: keys[r] >= 0
- *  says coeffs[r] is the same vector whenever this key comes again (e.g.
- *  the model frame an upper-face walk shows, until evs_renderer_forget);
- *  -1 reconstructs. Keyed textures are kept in a bounded cache.
- *  @param keys nregions keys, or NULL (= evs_renderer_face) */
-int evs_renderer_face_keyed(EvsRenderer *self, const float *const *coeffs, const int64_t *keys,
-                            EvsImage *canon);
 /** evs_renderer_face where region r is the blend (1 - t[r]) ca[r] + t[r] cb[r]
- *  (= coeffs[r]) of two keyed vectors (keys ka[r], kb[r] as in
- *  evs_renderer_face_keyed): drawn as the same blend of their cached
- *  textures, which U c + m being affine makes equal up to float rounding.
- *  A region with a key -1 is reconstructed from coeffs[r]. */
+ *  (= coeffs[r]) of two vectors with keys ka[r], kb[r]: a key >= 0 says the
+ *  vector is the same whenever the key comes again (e.g. the model frame
+ *  shown), until evs_renderer_forget. Drawn as the same blend of their
+ *  textures, kept in a bounded cache, which U c + m being affine makes
+ *  equal up to float rounding. A region with key -1 is reconstructed from
+ *  coeffs[r]; ca, cb, t, kb NULL (and ka too, or not) keys one vector per
+ *  region, coeffs[r] under ka[r]. */
 int evs_renderer_face_blend(EvsRenderer *self, const float *const *coeffs, const float *const *ca,
                             const float *const *cb, const float *t, const int64_t *ka,
                             const int64_t *kb, EvsImage *canon);
