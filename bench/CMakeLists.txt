@@ -26,3 +26,8 @@ target_link_libraries(bench_media PRIVATE evs_media evs_core)
 # (docs/MODEL_FORMAT.md, "Real samples").
 add_executable(bench_samples bench_samples.c)
 target_link_libraries(bench_samples PRIVATE evs_model evs_media evs_core)
+
+# PSNR and SSIM of one video against another, for speed work that must keep
+# the picture (docs/benchmarks/synth.md).
+add_executable(bench_compare bench_compare.c)
+target_link_libraries(bench_compare PRIVATE evs_eval evs_media evs_core)

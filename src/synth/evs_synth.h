@@ -83,7 +83,8 @@ typedef struct EvsRenderOpts {
                          region), the paper's PWB baseline */
     double psf_sigma; /* Gaussian blur of the face-boundary pixels (<= 0: 1.0 px) */
     int seamless;     /* 1: the mouth paste (evs_renderer_onto) is blended in the
-                         gradient domain (Poisson, OpenCV seamlessClone) so its
+                         gradient domain (Poisson: src plus the membrane of the
+                         border difference, src/synth/poisson.c) so its
                          colour meets the target frame's on the mask edge */
     int carrier;      /* 1: full frames are the model's carrier frames (real
                          head motion) with the mouth pasted (evs_renderer_carrier) */

@@ -6,8 +6,11 @@
 #include "evs_synth.h"
 
 #include <math.h>
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
+
+#include "poisson.h"
 
 typedef struct RegionMask {
     int npix;
@@ -43,8 +46,17 @@ struct EvsRenderer {
     EvsImage *alpha;       /* GRAYF: soft face mask for the full-frame paste */
     EvsImage *mouth_alpha; /* GRAYF: soft mouth mask for --onto */
     EvsImage *frame_bg;    /* RGB24 source frame */
-    EvsImage *sc_src;      /* RGB24 frame-size scratch: the warped mouth (seamless) */
-    EvsImage *sc_mask;     /* GRAY8 frame-size scratch: where it goes */
+    /* the mouth paste (--onto, carrier frames): the canonical box around
+     * the mouth mask's support, and the scratch of the gradient-domain
+     * paste over its box in the frame: the warped mouth, dst - src and then
+     * the membrane, the core mask, whether a pixel has a warped value */
+    double mbox[4]; /* x0, y0, x1, y1 */
+    float *sc_src, *sc_val;
+    uint8_t *sc_core, *sc_has;
+    size_t sc_cap;
+    EvsMembrane *membrane;
+    /* decoded carrier frames (RGB24), kept: the head replays them */
+    EvsImage **carrier;
     /* the paste into the source frame, precomputed: the warp never changes,
      * so each touched pixel keeps its four canonical taps and weights
      * (bilinear x alpha) and its own background weight */
@@ -370,8 +382,14 @@ void evs_renderer_free(EvsRenderer **self)
     evs_image_free(&r->alpha);
     evs_image_free(&r->mouth_alpha);
     evs_image_free(&r->frame_bg);
-    evs_image_free(&r->sc_src);
-    evs_image_free(&r->sc_mask);
+    free(r->sc_src);
+    free(r->sc_val);
+    free(r->sc_core);
+    free(r->sc_has);
+    evs__membrane_free(&r->membrane);
+    for (int k = 0; r->carrier && k < r->m->ncarrier; k++)
+        evs_image_free(&r->carrier[k]);
+    free(r->carrier);
     free(r->paste_dst);
     free(r->paste_src);
     free(r->paste_base);
@@ -527,6 +545,22 @@ int evs_renderer_new(EvsRenderer **out, const EvsModel *m, const EvsRenderOpts *
             float a = EVS_IMG_F(r->mouth_alpha, x, y, 0), w = EVS_IMG_F(mw, x, y, 0);
             EVS_IMG_F(r->mouth_alpha, x, y, 0) = a < w ? a : w;
         }
+    /* a point whose bilinear taps miss the support has weight 0: the box
+     * grows by a pixel (and half a pixel of rounding) */
+    r->mbox[0] = W, r->mbox[1] = H, r->mbox[2] = -1, r->mbox[3] = -1;
+    for (int y = 0; y < H; y++)
+        for (int x = 0; x < W; x++)
+            if (EVS_IMG_F(r->mouth_alpha, x, y, 0) > 0) {
+                r->mbox[0] = fmin(r->mbox[0], x), r->mbox[1] = fmin(r->mbox[1], y);
+                r->mbox[2] = fmax(r->mbox[2], x), r->mbox[3] = fmax(r->mbox[3], y);
+            }
+    if (r->mbox[2] < 0) {
+        r->mbox[0] = r->mbox[1] = 0, r->mbox[2] = W - 1, r->mbox[3] = H - 1;
+    }
+    r->mbox[0] = fmax(-0.5, r->mbox[0] - 1.5), r->mbox[1] = fmax(-0.5, r->mbox[1] - 1.5);
+    r->mbox[2] = fmin(W - 0.5, r->mbox[2] + 1.5), r->mbox[3] = fmin(H - 0.5, r->mbox[3] + 1.5);
+    if ((rc = evs__membrane_new(&r->membrane)) < 0)
+        goto end;
     if (m->source_frame && m->src_width > 0 && m->src_height > 0) {
         if ((rc = evs_image_alloc(&r->frame_bg, m->src_width, m->src_height, EVS_PIX_RGB24)) < 0)
             goto end;
@@ -838,8 +872,71 @@ static float mask_at(const EvsImage *a, double u, double v)
     return s;
 }
 
+/* Keys cubic of the canonical RGBF image at (u, v), the border replicated:
+ * cubic_taps' weights, applied separably (4 rows of 12 contiguous floats). */
+static void cubic_at(const EvsImage *canon, double u, double v, float s[3])
+{
+    int W = canon->width, H = canon->height;
+    u = u < 0 ? 0 : u > W - 1 ? W - 1 : u;
+    v = v < 0 ? 0 : v > H - 1 ? H - 1 : v;
+    int x0 = (int)floor(u) - 1, y0 = (int)floor(v) - 1;
+    float wx[4], wy[4];
+    for (int i = 0; i < 4; i++)
+        wx[i] = (float)keys(u - (x0 + i)), wy[i] = (float)keys(v - (y0 + i));
+    s[0] = s[1] = s[2] = 0;
+    for (int j = 0; j < 4; j++) {
+        const float *row = (const float *)EVS_IMG_ROW(canon, clampi(y0 + j, 0, H - 1));
+        float r[3] = {0, 0, 0};
+        if (x0 >= 0 && x0 + 3 < W) {
+            const float *p = row + 3 * x0;
+            for (int i = 0; i < 4; i++)
+                r[0] += wx[i] * p[3 * i], r[1] += wx[i] * p[3 * i + 1],
+                    r[2] += wx[i] * p[3 * i + 2];
+        } else {
+            for (int i = 0; i < 4; i++) {
+                const float *p = row + 3 * clampi(x0 + i, 0, W - 1);
+                r[0] += wx[i] * p[0], r[1] += wx[i] * p[1], r[2] += wx[i] * p[2];
+            }
+        }
+        s[0] += wy[j] * r[0], s[1] += wy[j] * r[1], s[2] += wy[j] * r[2];
+    }
+}
+
+/* The gradient-domain paste of the warped mouth (sc_src, 0-255) over its
+ * box in the frame: inside the core, src plus the membrane of the frame's
+ * difference from src around the core, so the mouth's own gradients are
+ * kept and its colour meets the frame's on the edge (poisson.h). */
+static int seamless_paste(EvsRenderer *self, EvsImage *frame, int bx0, int by0, int bw, int bh)
+{
+    size_t n = (size_t)bw * bh;
+    float *src = self->sc_src, *val = self->sc_val;
+    for (int y = 0; y < bh; y++) {
+        const uint8_t *row = EVS_IMG_ROW(frame, by0 + y) + 3 * (size_t)bx0;
+        for (int x = 0; x < bw; x++) {
+            size_t i = (size_t)y * bw + x;
+            for (int c = 0; c < 3; c++)
+                val[3 * i + c] =
+                    self->sc_core[i] || !self->sc_has[i] ? 0 : row[3 * x + c] - src[3 * i + c];
+        }
+    }
+    int rc = evs__membrane_solve(self->membrane, val, bw, bh, 3, self->sc_core);
+    if (rc < 0)
+        return rc;
+    for (size_t i = 0; i < n; i++) {
+        if (!self->sc_core[i])
+            continue;
+        uint8_t *px = EVS_IMG_ROW(frame, by0 + (int)(i / bw)) + 3 * (bx0 + i % bw);
+        for (int c = 0; c < 3; c++) {
+            float t = src[3 * i + c] + val[3 * i + c] + 0.5f;
+            px[c] = (uint8_t)(t < 0 ? 0 : t > 255 ? 255 : t);
+        }
+    }
+    return 0;
+}
+
 /* The mouth pasted like evs_warp_composite (same pixels, same bilinear
- * mask) but with the cubic resampling of the full-frame paste. */
+ * mask) but with the cubic resampling of the full-frame paste; only the
+ * frame pixels over the mouth mask's box are visited. */
 int evs_renderer_onto(EvsRenderer *self, EvsImage *frame, const EvsImage *canon, const EvsWarp *w)
 {
     const EvsImage *al = self->mouth_alpha;
@@ -850,9 +947,10 @@ int evs_renderer_onto(EvsRenderer *self, EvsImage *frame, const EvsImage *canon,
         return evs_fail(EVS_ERR_INVAL, "synth", "onto: frame must be RGB24 or RGBF");
     if (!(evs_warp_scale(w) > 0))
         return evs_fail(EVS_ERR_INVAL, "synth", "onto: degenerate warp");
-    EvsRect all = {-0.5, -0.5, W, H};
+    const double *mb = self->mbox;
+    EvsRect box = {mb[0], mb[1], mb[2] - mb[0], mb[3] - mb[1]};
     double xy[8];
-    evs_warp_rect_corners(xy, w, &all);
+    evs_warp_rect_corners(xy, w, &box);
     double x0 = xy[0], x1 = xy[0], y0 = xy[1], y1 = xy[1];
     for (int k = 1; k < 4; k++) {
         x0 = fmin(x0, xy[2 * k]), x1 = fmax(x1, xy[2 * k]);
@@ -860,22 +958,31 @@ int evs_renderer_onto(EvsRenderer *self, EvsImage *frame, const EvsImage *canon,
     }
     int bx0 = (int)fmax(0, floor(x0)), by0 = (int)fmax(0, floor(y0));
     int bx1 = (int)fmin(frame->width - 1, ceil(x1)), by1 = (int)fmin(frame->height - 1, ceil(y1));
+    if (bx1 < bx0 || by1 < by0)
+        return 0;
+    int bw = bx1 - bx0 + 1, bh = by1 - by0 + 1;
     EvsWarp inv = evs_warp_invert(w);
-    int u8 = frame->fmt == EVS_PIX_RGB24, rc;
-    /* gradient-domain paste: the mouth's pixels and a binary mask go to
-     * scratch frames, then Poisson blending puts them in */
+    int u8 = frame->fmt == EVS_PIX_RGB24;
+    /* gradient-domain paste: the mouth's pixels and its core go to scratch
+     * over the box, then the membrane puts them in */
     int sc = self->o.seamless && u8;
-    if (sc && (!self->sc_src || self->sc_src->width != frame->width ||
-               self->sc_src->height != frame->height)) {
-        evs_image_free(&self->sc_src);
-        evs_image_free(&self->sc_mask);
-        if ((rc = evs_image_alloc(&self->sc_src, frame->width, frame->height, EVS_PIX_RGB24)) < 0 ||
-            (rc = evs_image_alloc(&self->sc_mask, frame->width, frame->height, EVS_PIX_GRAY8)) < 0)
-            return rc;
+    size_t n = (size_t)bw * bh;
+    if (sc && n > self->sc_cap) {
+        free(self->sc_src), free(self->sc_val), free(self->sc_core), free(self->sc_has);
+        self->sc_src = malloc(sizeof(float) * 3 * n);
+        self->sc_val = malloc(sizeof(float) * 3 * n);
+        self->sc_core = malloc(n);
+        self->sc_has = malloc(n);
+        self->sc_cap = n;
+        if (!self->sc_src || !self->sc_val || !self->sc_core || !self->sc_has) {
+            self->sc_cap = 0;
+            return evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
+        }
     }
-    if (sc)
-        for (int y = by0; y <= by1; y++)
-            memset(EVS_IMG_ROW(self->sc_mask, y) + bx0, 0, (size_t)(bx1 - bx0 + 1));
+    if (sc) {
+        memset(self->sc_core, 0, n);
+        memset(self->sc_has, 0, n);
+    }
     for (int y = by0; y <= by1; y++)
         for (int x = bx0; x <= bx1; x++) {
             double u, v;
@@ -886,23 +993,17 @@ int evs_renderer_onto(EvsRenderer *self, EvsImage *frame, const EvsImage *canon,
             if (a <= 0)
                 continue;
             a = a > 1 ? 1 : a;
-            int ci[PASTE_TAPS];
-            float cw[PASTE_TAPS], s[3] = {0, 0, 0};
-            cubic_taps(W, H, u, v, ci, cw);
-            for (int k = 0; k < PASTE_TAPS; k++) {
-                const float *p = &EVS_IMG_F(canon, ci[k] % W, ci[k] / W, 0);
-                s[0] += cw[k] * p[0], s[1] += cw[k] * p[1], s[2] += cw[k] * p[2];
-            }
+            float s[3];
+            cubic_at(canon, u, v, s);
             if (sc) {
                 /* inside the mask's core (the feathered edge is left to
-                 * the Poisson solve), off the frame border */
-                int in =
+                 * the membrane), off the frame border */
+                size_t i = (size_t)(y - by0) * bw + (x - bx0);
+                self->sc_has[i] = 1;
+                self->sc_core[i] =
                     a >= 0.5f && x > 0 && y > 0 && x < frame->width - 1 && y < frame->height - 1;
-                EVS_IMG_U8(self->sc_mask, x, y, 0) = in ? 255 : 0;
-                for (int c = 0; c < 3; c++) {
-                    float t = (s[c] < 0 ? 0 : s[c] > 1 ? 1 : s[c]) * 255.0f + 0.5f;
-                    EVS_IMG_U8(self->sc_src, x, y, c) = (uint8_t)(t > 255 ? 255 : t);
-                }
+                for (int c = 0; c < 3; c++)
+                    self->sc_src[3 * i + c] = (s[c] < 0 ? 0 : s[c] > 1 ? 1 : s[c]) * 255.0f;
                 continue;
             }
             for (int c = 0; c < 3; c++) {
@@ -919,18 +1020,40 @@ int evs_renderer_onto(EvsRenderer *self, EvsImage *frame, const EvsImage *canon,
             }
         }
     if (sc)
-        return evs_image_seamless(frame, self->sc_src, self->sc_mask);
+        return seamless_paste(self, frame, bx0, by0, bw, bh);
     return 0;
 }
+
+/* Carrier frames kept decoded for at most this many bytes. */
+#define CARRIER_CACHE_BYTES ((size_t)128 << 20)
 
 int evs_renderer_carrier(EvsRenderer *self, EvsImage *frame, const EvsImage *canon, int k)
 {
     const EvsModel *m = self->m;
+    int rc;
     if (k < 0 || k >= m->ncarrier)
         return evs_fail(EVS_ERR_INVAL, "synth", "no carrier frame %d of %d", k, m->ncarrier);
-    int rc = evs_samples_read(m->carrier, frame, k);
-    if (rc < 0)
+    /* the head replays a run of carrier frames: each is decoded once */
+    size_t bytes = (size_t)m->ncarrier * frame->stride * frame->height;
+    if (!self->carrier && bytes <= CARRIER_CACHE_BYTES)
+        self->carrier = calloc((size_t)m->ncarrier, sizeof(EvsImage *));
+    EvsImage *c = self->carrier ? self->carrier[k] : NULL;
+    if (self->carrier && !c) {
+        if ((rc = evs_image_alloc(&c, frame->width, frame->height, frame->fmt)) < 0)
+            return rc;
+        if ((rc = evs_samples_read(m->carrier, c, k)) < 0) {
+            evs_image_free(&c);
+            return rc;
+        }
+        self->carrier[k] = c;
+    }
+    if (c && c->width == frame->width && c->height == frame->height && c->fmt == frame->fmt) {
+        for (int y = 0; y < frame->height; y++)
+            memcpy(EVS_IMG_ROW(frame, y), EVS_IMG_ROW(c, y),
+                   (size_t)frame->width * frame->channels * evs_pixfmt_bytes(frame->fmt));
+    } else if ((rc = evs_samples_read(m->carrier, frame, k)) < 0) {
         return rc;
+    }
     const float *w4 = m->frames[m->carrier_frame[k]].warp;
     EvsWarp w = {w4[0], w4[1], w4[2], w4[3]};
     return evs_renderer_onto(self, frame, canon, &w);
