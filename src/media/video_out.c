@@ -106,14 +106,16 @@ static int open_video(EvsVideoWriter *w)
     char crf[16];
     snprintf(crf, sizeof(crf), "%d", w->o.crf);
     av_opt_set(e->priv_data, "crf", crf, 0);
-    /* veryfast (no trellis): at CRF 18 on a 30-s synthesised clip it cut the
-     * whole run's CPU time by 18% against "fast" for 1.0 dB less PSNR (42.8
-     * against 43.8 dB) and a smaller file (docs/benchmarks/synth.md);
-     * EVS_X264_PRESET overrides it for such measurements */
+    /* ultrafast with CABAC and the deblocking filter put back: the whole
+     * frame moves with the carrier head, and encoding it at veryfast was
+     * about 40 % of a 30-s synthesis' CPU. On that clip at CRF 18 it cost
+     * 1.5 CPU s less than veryfast, with 1.8 dB more PSNR in the mouth
+     * against a CRF-1 encode (40.1 against 38.3 dB) for a 2.9 times larger
+     * file, about 1 Mbit/s (docs/benchmarks/synth.md). EVS_X264_PRESET and
+     * EVS_X264_PARAMS override both for such measurements. */
     const char *preset = getenv("EVS_X264_PRESET"), *params = getenv("EVS_X264_PARAMS");
-    av_opt_set(e->priv_data, "preset", preset && *preset ? preset : "veryfast", 0);
-    if (params && *params) /* x264 "key=value:..." for such measurements */
-        av_opt_set(e->priv_data, "x264-params", params, 0);
+    av_opt_set(e->priv_data, "preset", preset && *preset ? preset : "ultrafast", 0);
+    av_opt_set(e->priv_data, "x264-params", params ? params : "cabac=1:deblock=1,0,0", 0);
     int rc = avcodec_open2(e, c, NULL);
     if (rc < 0)
         return fail_av(w, rc, "cannot open the H.264 encoder");
