@@ -4,7 +4,8 @@
  * the grid; a coarse cell is unknown when all four of its children are
  * (with "any", the coarse region outgrows the fine one and the corrections
  * overshoot: the cycles diverged).
- * V-cycles of red-black Gauss-Seidel, residuals summed into the coarse cell
+ * Full multigrid, then V-cycles of red-black Gauss-Seidel, residuals summed
+ * into the coarse cell
  * (the 5-point operator at twice the spacing is a quarter as strong), the
  * coarse correction interpolated bilinearly (zero outside the coarse
  * unknowns, as the error is at fixed pixels).
@@ -19,13 +20,15 @@
 #include "evs_core.h"
 
 #define MAX_LEVELS 12
-/* Smoothing sweeps before and after each coarse correction, and V-cycles:
- * each cycle cuts the error about fivefold; four leave it below 0.2 % of
- * the border values' range (tests/test_synth_poisson.c checks it). */
+/* Smoothing sweeps before and after each coarse correction, and V-cycles
+ * on the finest grid after the full-multigrid start: together within 0.3 %
+ * of the border values' range of the converged answer (0.1-0.2 % on the
+ * test grids, tests/test_synth_poisson.c), while 1 cycle was 0.5-0.6 % and
+ * 2 + 2 sweeps 0.4 %. */
 #define PRE_SWEEPS 3
 #define POST_SWEEPS 3
 
-#define CYCLES 4
+#define CYCLES 2
 
 typedef struct Level {
     int w, h, pw;      /* grid and padded row (w + 2) */
@@ -33,6 +36,9 @@ typedef struct Level {
     float *u, *f;      /* nch floats a padded pixel: values, right-hand side */
     float *r;          /* residual */
     int *idx, nred, n; /* unknowns' padded indices, red (x + y even) first */
+    int *par;          /* per unknown: its coarse cell's padded index */
+    int *sx, *sy;      /* per unknown: step to the coarse neighbour it
+                          interpolates from (+-1, +-coarse row) */
     size_t cap;        /* padded pixels allocated */
 } Level;
 
@@ -44,6 +50,7 @@ struct EvsMembrane {
 static void level_release(Level *l)
 {
     free(l->m), free(l->u), free(l->f), free(l->r), free(l->idx);
+    free(l->par), free(l->sx), free(l->sy);
     memset(l, 0, sizeof(*l));
 }
 
@@ -70,13 +77,17 @@ static int level_size(Level *l, int w, int h, int nch)
     l->w = w, l->h = h, l->pw = w + 2;
     if (n > l->cap) {
         free(l->m), free(l->u), free(l->f), free(l->r), free(l->idx);
+        free(l->par), free(l->sx), free(l->sy);
+        l->par = malloc(sizeof(int) * n);
+        l->sx = malloc(sizeof(int) * n);
+        l->sy = malloc(sizeof(int) * n);
         l->m = malloc(n);
         l->u = malloc(sizeof(float) * n * 4);
         l->f = malloc(sizeof(float) * n * 4);
         l->r = malloc(sizeof(float) * n * 4);
         l->idx = malloc(sizeof(int) * n);
         l->cap = n;
-        if (!l->m || !l->u || !l->f || !l->r || !l->idx) {
+        if (!l->m || !l->u || !l->f || !l->r || !l->idx || !l->par || !l->sx || !l->sy) {
             level_release(l);
             return evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
         }
@@ -87,16 +98,23 @@ static int level_size(Level *l, int w, int h, int nch)
     return 0;
 }
 
-/* The unknowns' list, red then black, from the mask. */
-static void level_list(Level *l)
+/* The unknowns' list, red then black, from the mask, with where each
+ * sits on the coarser grid of row length cpw (fine x at coarse
+ * (x - 0.5) / 2: 3/4 of the weight on its cell, the rest on the neighbour
+ * on its side). */
+static void level_list(Level *l, int cpw)
 {
     l->n = 0;
     for (int pass = 0; pass < 2; pass++) {
         for (int y = 0; y < l->h; y++)
             for (int x = (y + pass) & 1; x < l->w; x += 2) {
                 int p = (y + 1) * l->pw + x + 1;
-                if (l->m[p])
-                    l->idx[l->n++] = p;
+                if (!l->m[p])
+                    continue;
+                l->par[l->n] = (y / 2 + 1) * cpw + x / 2 + 1;
+                l->sx[l->n] = x & 1 ? 1 : -1;
+                l->sy[l->n] = y & 1 ? cpw : -cpw;
+                l->idx[l->n++] = p;
             }
         if (!pass)
             l->nred = l->n;
@@ -104,58 +122,74 @@ static void level_list(Level *l)
 }
 
 /* Red-black Gauss-Seidel: u = (f + sum of the 4 neighbours) / 4. */
-static void smooth(Level *l, int nch, int sweeps)
+static inline void smooth_n(Level *l, int nch, int sweeps)
 {
-    int pw = l->pw;
+    size_t up = (size_t)l->pw * nch;
     float *u = l->u;
     const float *f = l->f;
     for (int s = 0; s < sweeps; s++)
         for (int k = 0; k < l->n; k++) {
-            int p = l->idx[k];
-            for (int c = 0; c < nch; c++) {
-                size_t i = (size_t)p * nch + c;
-                u[i] = 0.25f * (f[i] + u[i - nch] + u[i + nch] + u[i - (size_t)pw * nch] +
-                                u[i + (size_t)pw * nch]);
-            }
+            size_t i = (size_t)l->idx[k] * nch;
+            for (int c = 0; c < nch; c++, i++)
+                u[i] = 0.25f * (f[i] + u[i - nch] + u[i + nch] + u[i - up] + u[i + up]);
         }
 }
 
-/* r = f - A u at the unknowns, summed into the coarse level's f. */
-static void restrict_residual(Level *l, Level *c, int nch)
+/* with the channel count a constant for the common case (RGB) */
+static void smooth(Level *l, int nch, int sweeps)
 {
-    int pw = l->pw;
+    if (nch == 3)
+        smooth_n(l, 3, sweeps);
+    else
+        smooth_n(l, nch, sweeps);
+}
+
+/* r = f - A u at the unknowns, summed into the coarse level's f. */
+static inline void restrict_n(Level *l, Level *c, int nch)
+{
+    size_t up = (size_t)l->pw * nch;
     const float *u = l->u, *f = l->f;
     memset(c->f, 0, sizeof(float) * (size_t)(c->w + 2) * (c->h + 2) * nch);
     memset(c->u, 0, sizeof(float) * (size_t)(c->w + 2) * (c->h + 2) * nch);
     for (int k = 0; k < l->n; k++) {
-        int p = l->idx[k], x = p % pw - 1, y = p / pw - 1;
-        int q = (y / 2 + 1) * c->pw + x / 2 + 1;
-        for (int ch = 0; ch < nch; ch++) {
-            size_t i = (size_t)p * nch + ch;
-            float r = f[i] - (4 * u[i] - u[i - nch] - u[i + nch] - u[i - (size_t)pw * nch] -
-                              u[i + (size_t)pw * nch]);
-            if (c->m[q])
-                c->f[(size_t)q * nch + ch] += r;
-        }
+        int q = l->par[k];
+        if (!c->m[q])
+            continue;
+        size_t i = (size_t)l->idx[k] * nch;
+        float *cf = c->f + (size_t)q * nch;
+        for (int ch = 0; ch < nch; ch++, i++)
+            cf[ch] += f[i] - (4 * u[i] - u[i - nch] - u[i + nch] - u[i - up] - u[i + up]);
     }
 }
 
-/* u += the bilinear interpolation of the coarse correction. */
+/* u += the bilinear interpolation of the coarse correction (zero outside
+ * the coarse unknowns). */
+static inline void prolong_n(Level *l, const Level *c, int nch)
+{
+    for (int k = 0; k < l->n; k++) {
+        const float *a = c->u + (size_t)l->par[k] * nch;
+        const float *b = a + (ptrdiff_t)l->sx[k] * nch, *d = a + (ptrdiff_t)l->sy[k] * nch;
+        const float *e = d + (ptrdiff_t)l->sx[k] * nch;
+        float *o = l->u + (size_t)l->idx[k] * nch;
+        for (int ch = 0; ch < nch; ch++)
+            o[ch] += 0.5625f * a[ch] + 0.1875f * (b[ch] + d[ch]) + 0.0625f * e[ch];
+    }
+}
+
+static void restrict_residual(Level *l, Level *c, int nch)
+{
+    if (nch == 3)
+        restrict_n(l, c, 3);
+    else
+        restrict_n(l, c, nch);
+}
+
 static void prolong(Level *l, const Level *c, int nch)
 {
-    int pw = l->pw, cpw = c->pw;
-    for (int k = 0; k < l->n; k++) {
-        int p = l->idx[k], x = p % pw - 1, y = p / pw - 1;
-        /* fine x sits at coarse (x - 0.5) / 2: 3/4 of the nearer cell */
-        int cx = x / 2 + 1, cy = y / 2 + 1, dx = x & 1 ? 1 : -1, dy = y & 1 ? 1 : -1;
-        const float *a = c->u + ((size_t)cy * cpw + cx) * nch;
-        const float *b = c->u + ((size_t)cy * cpw + cx + dx) * nch;
-        const float *d = c->u + ((size_t)(cy + dy) * cpw + cx) * nch;
-        const float *e = c->u + ((size_t)(cy + dy) * cpw + cx + dx) * nch;
-        for (int ch = 0; ch < nch; ch++)
-            l->u[(size_t)p * nch + ch] +=
-                0.5625f * a[ch] + 0.1875f * (b[ch] + d[ch]) + 0.0625f * e[ch];
-    }
+    if (nch == 3)
+        prolong_n(l, c, 3);
+    else
+        prolong_n(l, c, nch);
 }
 
 static void vcycle(EvsMembrane *s, int k)
@@ -212,26 +246,42 @@ int evs__membrane_solve(EvsMembrane *self, float *v, int w, int h, int nch, cons
             }
     }
     for (int k = 0; k < s->nlv; k++)
-        level_list(&s->lv[k]);
-    /* a start near the answer: each unknown the mean of the fixed values
-     * around the region makes the first cycle's job the shape alone */
-    double mean[4] = {0, 0, 0, 0};
-    int nb = 0;
-    for (int k = 0; k < l0->n; k++) {
-        int p = l0->idx[k];
-        const int nbr[4] = {p - 1, p + 1, p - l0->pw, p + l0->pw};
-        for (int j = 0; j < 4; j++)
-            if (!l0->m[nbr[j]]) {
-                for (int c = 0; c < nch; c++)
-                    mean[c] += l0->u[(size_t)nbr[j] * nch + c];
-                nb++;
+        level_list(&s->lv[k], k + 1 < s->nlv ? s->lv[k + 1].pw : 0);
+    /* Full multigrid: the fixed values carried down (each coarse fixed
+     * cell the mean of its fixed children), the coarsest grid solved, and
+     * each finer level started from the coarser answer interpolated, then
+     * given one cycle; the finest then gets CYCLES. */
+    for (int k = 1; k < s->nlv; k++) {
+        Level *f = &s->lv[k - 1], *c = &s->lv[k];
+        for (int y = 0; y < c->h; y++)
+            for (int x = 0; x < c->w; x++) {
+                int q = (y + 1) * c->pw + x + 1, cnt = 0;
+                float acc[4] = {0, 0, 0, 0};
+                for (int j = 0; j < 4 && !c->m[q]; j++) {
+                    int fx = 2 * x + (j & 1), fy = 2 * y + (j >> 1);
+                    int p = (fy + 1) * f->pw + fx + 1;
+                    if (fx >= f->w || fy >= f->h || f->m[p])
+                        continue;
+                    for (int ch = 0; ch < nch; ch++)
+                        acc[ch] += f->u[(size_t)p * nch + ch];
+                    cnt++;
+                }
+                for (int ch = 0; ch < nch; ch++)
+                    c->u[(size_t)q * nch + ch] = cnt ? acc[ch] / cnt : 0;
             }
     }
-    for (int k = 0; k < l0->n && nb; k++)
-        for (int c = 0; c < nch; c++)
-            l0->u[(size_t)l0->idx[k] * nch + c] = (float)(mean[c] / nb);
-    for (int it = 0; it < CYCLES && l0->n; it++)
-        vcycle(s, 0);
+    for (int k = s->nlv - 1; k >= 0; k--) {
+        Level *l = &s->lv[k];
+        if (k + 1 < s->nlv) {
+            /* the coarser answer, values this time (not a correction) */
+            for (int i = 0; i < l->n; i++)
+                for (int ch = 0; ch < nch; ch++)
+                    l->u[(size_t)l->idx[i] * nch + ch] = 0;
+            prolong(l, &s->lv[k + 1], nch);
+        }
+        for (int it = 0; it < (k ? 1 : CYCLES) && l->n; it++)
+            vcycle(s, k);
+    }
     for (int k = 0; k < l0->n; k++) {
         int p = l0->idx[k], x = p % l0->pw - 1, y = p / l0->pw - 1;
         for (int c = 0; c < nch; c++)

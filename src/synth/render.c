@@ -18,6 +18,14 @@ typedef struct RegionMask {
     float *w; /* per support pixel */
     int *off; /* per support pixel: its first float in an RGBF image of
                  the canonical size (evs_image_alloc's stride) */
+    /* gradient-domain composition (region_gradient): the support's box
+     * with a pixel of margin, its core (weight >= 1/2), the support index
+     * of each box pixel (-1 outside), the texture kept for the solve and
+     * the solve's values; gw = 0: the region is composed by its mask only */
+    int gx0, gy0, gw, gh;
+    uint8_t *gcore;
+    int *gk;
+    float *gtex, *gval;
 } RegionMask;
 
 /* A horizontal run of listed pixels: the passes below work on runs so
@@ -367,7 +375,8 @@ void evs_renderer_free(EvsRenderer **self)
     EvsRenderer *r = *self;
     if (r->rm)
         for (int i = 0; i < r->m->nregions; i++)
-            free(r->rm[i].w), free(r->rm[i].off);
+            free(r->rm[i].w), free(r->rm[i].off), free(r->rm[i].gcore), free(r->rm[i].gk),
+                free(r->rm[i].gtex), free(r->rm[i].gval);
     free(r->rm);
     free(r->tex);
     free(r->tmix);
@@ -406,6 +415,92 @@ void evs_renderer_free(EvsRenderer **self)
     free(r->tc_key);
     free(r);
     *self = NULL;
+}
+
+/* Regions other than the largest (the rest of the face) are composed in
+ * the gradient domain: over its core (mask weight >= 1/2) a region shows
+ * its own texture plus the membrane of the composite's difference from it
+ * around the core (poisson.h), so a colour step between two regions'
+ * samples is spread over the whole region instead of showing in the
+ * feather. Not with binary masks (the PWB baseline), and not for carrier
+ * frames: there only the mouth is pasted, itself in the gradient domain
+ * over a core inside the mouth's, and a membrane added inside that core
+ * would be undone by the paste's (the sum of two harmonic corrections with
+ * the paste's border values is the paste's own). */
+static int gradient_setup(EvsRenderer *r)
+{
+    const EvsModel *m = r->m;
+    int W = m->width, H = m->height, base = 0;
+    if (r->o.no_blend || r->o.carrier)
+        return 0;
+    for (int i = 1; i < m->nregions; i++)
+        if (r->rm[i].npix > r->rm[base].npix)
+            base = i;
+    for (int i = 0; i < m->nregions; i++) {
+        RegionMask *q = &r->rm[i];
+        if (i == base || q->npix == 0)
+            continue;
+        int x0 = W, y0 = H, x1 = -1, y1 = -1;
+        for (int k = 0; k < q->npix; k++) {
+            int x = q->pix[k] % W, y = q->pix[k] / W;
+            x0 = x < x0 ? x : x0, x1 = x > x1 ? x : x1;
+            y0 = y < y0 ? y : y0, y1 = y > y1 ? y : y1;
+        }
+        /* a pixel of margin, so that the core's border is in the box */
+        x0 = x0 > 0 ? x0 - 1 : 0, y0 = y0 > 0 ? y0 - 1 : 0;
+        x1 = x1 < W - 1 ? x1 + 1 : W - 1, y1 = y1 < H - 1 ? y1 + 1 : H - 1;
+        int bw = x1 - x0 + 1, bh = y1 - y0 + 1, ncore = 0;
+        size_t n = (size_t)bw * bh;
+        q->gcore = calloc(n, 1);
+        q->gk = malloc(sizeof(int) * n);
+        q->gtex = malloc(sizeof(float) * 3 * (size_t)q->npix);
+        q->gval = malloc(sizeof(float) * 3 * n);
+        if (!q->gcore || !q->gk || !q->gtex || !q->gval)
+            return evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
+        for (size_t j = 0; j < n; j++)
+            q->gk[j] = -1;
+        for (int k = 0; k < q->npix; k++) {
+            int x = q->pix[k] % W - x0, y = q->pix[k] / W - y0;
+            size_t j = (size_t)y * bw + x;
+            q->gk[j] = k;
+            if (q->w[k] >= 0.5f && x > 0 && y > 0 && x < bw - 1 && y < bh - 1)
+                q->gcore[j] = 1, ncore++;
+        }
+        if (ncore)
+            q->gx0 = x0, q->gy0 = y0, q->gw = bw, q->gh = bh;
+    }
+    return 0;
+}
+
+/* Region i in the gradient domain over the composite (gradient_setup). */
+static int region_gradient(EvsRenderer *self, EvsImage *canon, int i)
+{
+    RegionMask *q = &self->rm[i];
+    int bw = q->gw, bh = q->gh, rc;
+    for (int y = 0; y < bh; y++) {
+        const float *row = (const float *)EVS_IMG_ROW(canon, q->gy0 + y) + 3 * (size_t)q->gx0;
+        for (int x = 0; x < bw; x++) {
+            size_t j = (size_t)y * bw + x;
+            int k = q->gk[j];
+            for (int c = 0; c < 3; c++)
+                q->gval[3 * j + c] =
+                    q->gcore[j] || k < 0 ? 0 : row[3 * x + c] - q->gtex[3 * (size_t)k + c];
+        }
+    }
+    if ((rc = evs__membrane_solve(self->membrane, q->gval, bw, bh, 3, q->gcore)) < 0)
+        return rc;
+    for (int y = 0; y < bh; y++) {
+        float *row = (float *)EVS_IMG_ROW(canon, q->gy0 + y) + 3 * (size_t)q->gx0;
+        for (int x = 0; x < bw; x++) {
+            size_t j = (size_t)y * bw + x;
+            if (!q->gcore[j])
+                continue;
+            const float *t = q->gtex + 3 * (size_t)q->gk[j];
+            for (int c = 0; c < 3; c++)
+                row[3 * x + c] = t[c] + q->gval[3 * j + c];
+        }
+    }
+    return 0;
 }
 
 int evs_renderer_new(EvsRenderer **out, const EvsModel *m, const EvsRenderOpts *opts)
@@ -453,6 +548,8 @@ int evs_renderer_new(EvsRenderer **out, const EvsModel *m, const EvsRenderOpts *
             q->w[k] = w;
         }
     }
+    if ((rc = gradient_setup(r)) < 0)
+        goto end;
     if (!(r->tex = malloc(sizeof(float) * (size_t)(maxdim + 1))) ||
         !(r->tmix = malloc(sizeof(float) * (size_t)(maxdim + 1)))) {
         rc = evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
@@ -695,6 +792,8 @@ static int compose_begin(EvsRenderer *self, EvsImage *canon)
 static void compose_region(EvsRenderer *self, EvsImage *canon, int i, const float *tex)
 {
     const RegionMask *q = &self->rm[i];
+    if (q->gw)
+        memcpy(q->gtex, tex, sizeof(float) * 3 * (size_t)q->npix);
     int W = self->m->width, fast = canon->stride == self->bg->stride;
     float *cf = (float *)canon->data;
     for (int k = 0; k < q->npix; k++) {
@@ -708,10 +807,13 @@ static void compose_region(EvsRenderer *self, EvsImage *canon, int i, const floa
     }
 }
 
-static void compose_end(EvsRenderer *self, EvsImage *canon)
+static int compose_end(EvsRenderer *self, EvsImage *canon)
 {
-    int W = self->m->width, H = self->m->height, fast = canon->stride == self->bg->stride;
+    int W = self->m->width, H = self->m->height, fast = canon->stride == self->bg->stride, rc;
     float *cf = (float *)canon->data;
+    for (int i = 0; i < self->m->nregions; i++)
+        if (self->rm[i].gw && (rc = region_gradient(self, canon, i)) < 0)
+            return rc;
     for (int y = 0; y < H; y++) {
         float *row = (float *)EVS_IMG_ROW(canon, y);
         for (int x = 0; x < 3 * W; x++)
@@ -728,6 +830,7 @@ static void compose_end(EvsRenderer *self, EvsImage *canon)
         for (int c = 0; c < 3; c++)
             a[c] = (1 - w) * a[c] + w * b[c];
     }
+    return 0;
 }
 
 int evs_renderer_face_blend(EvsRenderer *self, EvsImage *canon, const float *const *coeffs,
@@ -750,8 +853,7 @@ int evs_renderer_face_blend(EvsRenderer *self, EvsImage *canon, const float *con
             return rc;
         compose_region(self, canon, i, tex);
     }
-    compose_end(self, canon);
-    return 0;
+    return compose_end(self, canon);
 }
 
 int evs_renderer_face_textures(EvsRenderer *self, EvsImage *canon, const float *const *tex)
@@ -761,8 +863,7 @@ int evs_renderer_face_textures(EvsRenderer *self, EvsImage *canon, const float *
         return rc;
     for (int i = 0; i < self->m->nregions; i++)
         compose_region(self, canon, i, tex[i]);
-    compose_end(self, canon);
-    return 0;
+    return compose_end(self, canon);
 }
 
 /* The paste's inner loop, separably: four rows of 12 contiguous floats
