@@ -973,6 +973,17 @@ static float mask_at(const EvsImage *a, double u, double v)
     return s;
 }
 
+/* keys() at t + 1, t, 1 - t, 2 - t for t in [0, 1), as polynomials: the
+ * paste's per-pixel weights, where the branches of keys() cost a tenth of
+ * the default synthesis. */
+static inline void keys4(float w[4], float t)
+{
+    w[0] = ((-0.5f * t + 1.0f) * t - 0.5f) * t;
+    w[1] = (1.5f * t - 2.5f) * t * t + 1.0f;
+    w[2] = ((-1.5f * t + 2.0f) * t + 0.5f) * t;
+    w[3] = (0.5f * t - 0.5f) * t * t;
+}
+
 /* Keys cubic of the canonical RGBF image at (u, v), the border replicated:
  * cubic_taps' weights, applied separably (4 rows of 12 contiguous floats). */
 static void cubic_at(const EvsImage *canon, double u, double v, float s[3])
@@ -982,8 +993,8 @@ static void cubic_at(const EvsImage *canon, double u, double v, float s[3])
     v = v < 0 ? 0 : v > H - 1 ? H - 1 : v;
     int x0 = (int)floor(u) - 1, y0 = (int)floor(v) - 1;
     float wx[4], wy[4];
-    for (int i = 0; i < 4; i++)
-        wx[i] = (float)keys(u - (x0 + i)), wy[i] = (float)keys(v - (y0 + i));
+    keys4(wx, (float)(u - (x0 + 1)));
+    keys4(wy, (float)(v - (y0 + 1)));
     s[0] = s[1] = s[2] = 0;
     for (int j = 0; j < 4; j++) {
         const float *row = (const float *)EVS_IMG_ROW(canon, clampi(y0 + j, 0, H - 1));

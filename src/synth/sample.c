@@ -11,7 +11,10 @@
 #include "morph.h"
 
 /* Decoded samples kept, as float images (0.37 MB each at 170 x 180): the
- * upper face replays a run of real frames (75 in a GRID clip) over and over */
+ * upper face replays a run of real frames (75 in a GRID clip) over and over.
+ * Least recently used goes: direct-mapped by frame number, the mouth's
+ * samples kept evicting the walk's, and a 30-s synthesis decoded about one
+ * sample per output frame (750), 8 % of its CPU. */
 #define FRAME_SLOTS 128
 /* Room around a region's support for the flow to see the lip edges. */
 #define BOX_MARGIN 6
@@ -35,6 +38,7 @@ struct EvsSampleRenderer {
     EvsImage *rgb; /* decode scratch */
     EvsImage *frame[FRAME_SLOTS];
     int key[FRAME_SLOTS];
+    unsigned used[FRAME_SLOTS], clock; /* last use of each slot */
     unsigned look;
     EvsImage *acc, *wt; /* correction scratch */
     float *d;           /* scratch: rank floats */
@@ -130,8 +134,17 @@ end:
 /* Model frame @p n as a float image (cached). */
 static int sample_frame(EvsSampleRenderer *s, const EvsImage **out, int n)
 {
-    int slot = n % FRAME_SLOTS, rc;
+    int slot = 0, rc;
+    for (int k = 0; k < FRAME_SLOTS; k++) {
+        if (s->key[k] == n) {
+            slot = k;
+            break;
+        }
+        if (s->used[k] < s->used[slot])
+            slot = k;
+    }
     EvsImage *f = s->frame[slot];
+    s->used[slot] = ++s->clock;
     if (s->key[slot] != n) {
         s->key[slot] = -1;
         if ((rc = evs_samples_read(s->m->samples, s->rgb, n)) < 0)
