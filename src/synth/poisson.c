@@ -34,7 +34,7 @@ typedef struct Level {
     int w, h, pw;      /* grid and padded row (w + 2) */
     uint8_t *m;        /* (w + 2) (h + 2): 1 unknown */
     float *u, *f;      /* nch floats a padded pixel: values, right-hand side */
-    float *r;          /* residual */
+    uint8_t *ok;       /* fixed cells whose value is border data */
     int *idx, nred, n; /* unknowns' padded indices, red (x + y even) first */
     int *par;          /* per unknown: its coarse cell's padded index */
     int *sx, *sy;      /* per unknown: step to the coarse neighbour it
@@ -49,7 +49,7 @@ struct EvsMembrane {
 
 static void level_release(Level *l)
 {
-    free(l->m), free(l->u), free(l->f), free(l->r), free(l->idx);
+    free(l->m), free(l->u), free(l->f), free(l->ok), free(l->idx);
     free(l->par), free(l->sx), free(l->sy);
     memset(l, 0, sizeof(*l));
 }
@@ -76,7 +76,7 @@ static int level_size(Level *l, int w, int h, int nch)
     size_t n = (size_t)(w + 2) * (h + 2);
     l->w = w, l->h = h, l->pw = w + 2;
     if (n > l->cap) {
-        free(l->m), free(l->u), free(l->f), free(l->r), free(l->idx);
+        free(l->m), free(l->u), free(l->f), free(l->ok), free(l->idx);
         free(l->par), free(l->sx), free(l->sy);
         l->par = malloc(sizeof(int) * n);
         l->sx = malloc(sizeof(int) * n);
@@ -84,15 +84,16 @@ static int level_size(Level *l, int w, int h, int nch)
         l->m = malloc(n);
         l->u = malloc(sizeof(float) * n * 4);
         l->f = malloc(sizeof(float) * n * 4);
-        l->r = malloc(sizeof(float) * n * 4);
+        l->ok = malloc(n);
         l->idx = malloc(sizeof(int) * n);
         l->cap = n;
-        if (!l->m || !l->u || !l->f || !l->r || !l->idx || !l->par || !l->sx || !l->sy) {
+        if (!l->m || !l->u || !l->f || !l->ok || !l->idx || !l->par || !l->sx || !l->sy) {
             level_release(l);
             return evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
         }
     }
     memset(l->m, 0, n);
+    memset(l->ok, 0, n);
     memset(l->u, 0, sizeof(float) * n * nch);
     memset(l->f, 0, sizeof(float) * n * nch);
     return 0;
@@ -247,10 +248,17 @@ int evs__membrane_solve(EvsMembrane *self, float *v, int w, int h, int nch, cons
     }
     for (int k = 0; k < s->nlv; k++)
         level_list(&s->lv[k], k + 1 < s->nlv ? s->lv[k + 1].pw : 0);
-    /* Full multigrid: the fixed values carried down (each coarse fixed
-     * cell the mean of its fixed children), the coarsest grid solved, and
-     * each finer level started from the coarser answer interpolated, then
-     * given one cycle; the finest then gets CYCLES. */
+    /* Full multigrid: the border data carried down (each coarse fixed
+     * cell the mean of its children holding border data), the coarsest
+     * grid solved, and each finer level started from the coarser answer
+     * interpolated, then given one cycle; the finest then gets CYCLES. */
+    /* border data: the fixed pixels next to an unknown (the only ones
+     * the answer depends on) */
+    for (int k = 0; k < l0->n; k++) {
+        int p = l0->idx[k];
+        l0->ok[p - 1] = !l0->m[p - 1], l0->ok[p + 1] = !l0->m[p + 1];
+        l0->ok[p - l0->pw] = !l0->m[p - l0->pw], l0->ok[p + l0->pw] = !l0->m[p + l0->pw];
+    }
     for (int k = 1; k < s->nlv; k++) {
         Level *f = &s->lv[k - 1], *c = &s->lv[k];
         for (int y = 0; y < c->h; y++)
@@ -260,12 +268,13 @@ int evs__membrane_solve(EvsMembrane *self, float *v, int w, int h, int nch, cons
                 for (int j = 0; j < 4 && !c->m[q]; j++) {
                     int fx = 2 * x + (j & 1), fy = 2 * y + (j >> 1);
                     int p = (fy + 1) * f->pw + fx + 1;
-                    if (fx >= f->w || fy >= f->h || f->m[p])
+                    if (fx >= f->w || fy >= f->h || !f->ok[p])
                         continue;
                     for (int ch = 0; ch < nch; ch++)
                         acc[ch] += f->u[(size_t)p * nch + ch];
                     cnt++;
                 }
+                c->ok[q] = cnt > 0;
                 for (int ch = 0; ch < nch; ch++)
                     c->u[(size_t)q * nch + ch] = cnt ? acc[ch] / cnt : 0;
             }

@@ -1092,8 +1092,37 @@ int evs_renderer_onto(EvsRenderer *self, EvsImage *frame, const EvsImage *canon,
         }
     }
     if (sc) {
+        /* the membrane reads the mouth only over the core and the pixels
+         * next to it: the core first, from the mask alone, then the cubic
+         * samples there (the feather beyond was a third of the paste) */
         memset(self->sc_core, 0, n);
         memset(self->sc_has, 0, n);
+        for (int y = by0; y <= by1; y++)
+            for (int x = bx0; x <= bx1; x++) {
+                double u, v;
+                evs_warp_point(&u, &v, &inv, x, y);
+                if (u < -0.5 || v < -0.5 || u > W - 0.5 || v > H - 0.5)
+                    continue;
+                self->sc_core[(size_t)(y - by0) * bw + (x - bx0)] =
+                    mask_at(al, u, v) >= 0.5f && x > 0 && y > 0 && x < frame->width - 1 &&
+                    y < frame->height - 1;
+            }
+        for (int y = 0; y < bh; y++)
+            for (int x = 0; x < bw; x++) {
+                size_t i = (size_t)y * bw + x;
+                const uint8_t *cr = self->sc_core;
+                if (!cr[i] && !(x > 0 && cr[i - 1]) && !(x < bw - 1 && cr[i + 1]) &&
+                    !(y > 0 && cr[i - bw]) && !(y < bh - 1 && cr[i + bw]))
+                    continue;
+                double u, v;
+                evs_warp_point(&u, &v, &inv, bx0 + x, by0 + y);
+                float s[3];
+                cubic_at(canon, u, v, s);
+                self->sc_has[i] = 1;
+                for (int c = 0; c < 3; c++)
+                    self->sc_src[3 * i + c] = (s[c] < 0 ? 0 : s[c] > 1 ? 1 : s[c]) * 255.0f;
+            }
+        return seamless_paste(self, frame, bx0, by0, bw, bh);
     }
     for (int y = by0; y <= by1; y++)
         for (int x = bx0; x <= bx1; x++) {
@@ -1107,17 +1136,6 @@ int evs_renderer_onto(EvsRenderer *self, EvsImage *frame, const EvsImage *canon,
             a = a > 1 ? 1 : a;
             float s[3];
             cubic_at(canon, u, v, s);
-            if (sc) {
-                /* inside the mask's core (the feathered edge is left to
-                 * the membrane), off the frame border */
-                size_t i = (size_t)(y - by0) * bw + (x - bx0);
-                self->sc_has[i] = 1;
-                self->sc_core[i] =
-                    a >= 0.5f && x > 0 && y > 0 && x < frame->width - 1 && y < frame->height - 1;
-                for (int c = 0; c < 3; c++)
-                    self->sc_src[3 * i + c] = (s[c] < 0 ? 0 : s[c] > 1 ? 1 : s[c]) * 255.0f;
-                continue;
-            }
             for (int c = 0; c < 3; c++) {
                 float f =
                     u8 ? EVS_IMG_U8(frame, x, y, c) * (1.0f / 255.0f) : EVS_IMG_F(frame, x, y, c);
@@ -1131,8 +1149,6 @@ int evs_renderer_onto(EvsRenderer *self, EvsImage *frame, const EvsImage *canon,
                 }
             }
         }
-    if (sc)
-        return seamless_paste(self, frame, bx0, by0, bw, bh);
     return 0;
 }
 
