@@ -1103,10 +1103,22 @@ int evs_renderer_onto(EvsRenderer *self, EvsImage *frame, const EvsImage *canon,
                 evs_warp_point(&u, &v, &inv, x, y);
                 if (u < -0.5 || v < -0.5 || u > W - 0.5 || v > H - 0.5)
                     continue;
-                self->sc_core[(size_t)(y - by0) * bw + (x - bx0)] =
+                self->sc_has[(size_t)(y - by0) * bw + (x - bx0)] =
                     mask_at(al, u, v) >= 0.5f && x > 0 && y > 0 && x < frame->width - 1 &&
                     y < frame->height - 1;
             }
+        /* the core less its edge: the edge's pixels are the membrane's
+         * border, so the colour there is the mouth's (dst - src with src the
+         * mouth), not the canonical face's just outside the mouth, whose
+         * step from the mouth (binary masks: a hard one) the border would
+         * otherwise carry into the frame */
+        for (int y = 1; y < bh - 1; y++)
+            for (int x = 1; x < bw - 1; x++) {
+                size_t i = (size_t)y * bw + x;
+                const uint8_t *h = self->sc_has;
+                self->sc_core[i] = h[i] && h[i - 1] && h[i + 1] && h[i - bw] && h[i + bw];
+            }
+        memset(self->sc_has, 0, n);
         for (int y = 0; y < bh; y++)
             for (int x = 0; x < bw; x++) {
                 size_t i = (size_t)y * bw + x;
