@@ -1,7 +1,10 @@
 /* Rendering of paper II-B/II-C: regions reconstructed as U c + m (eq. 2),
- * composed with the feathered masks (eq. 1, Fig. 3) or binary ones (the PWB
- * baseline), the face-mask boundary blurred to mimic the point-spread
- * function, then composited over a real background frame.
+ * composed with the feathered masks (eq. 1, Fig. 3), the regions but the
+ * largest then in the gradient domain over their cores, or with binary
+ * masks (the PWB baseline); the face-mask boundary blurred to mimic the
+ * point-spread function, then composited over a real background frame, or
+ * the mouth pasted in the gradient domain into a real frame (--onto, the
+ * carrier frames).
  */
 #include "evs_synth.h"
 
