@@ -119,6 +119,7 @@ static EvsModel *make_model(int nframes, int rank)
         f->time = n / 25.0;
         f->warp[0] = 1 + frand(), f->warp[1] = frand(), f->warp[2] = 100 * frand(), f->warp[3] = 50;
         f->residual = frand();
+        f->yaw = 30 * frand() - 15, f->pitch = 20 * frand() - 10;
         f->segment = f->clip;
         f->phone = f->clip;
         f->viseme = f->clip;
@@ -164,8 +165,9 @@ static void check_equal(const EvsModel *a, const EvsModel *b)
     for (int n = 0; n < a->nframes && n < b->nframes; n++) {
         const EvsFrame *f = &a->frames[n], *g = &b->frames[n];
         EVS_CHECK(f->clip == g->clip && f->index == g->index && f->time == g->time &&
-                  same_f(f->warp, g->warp, 4) && f->residual == g->residual &&
-                  f->phone == g->phone && f->viseme == g->viseme && f->segment == g->segment);
+                  same_f(f->warp, g->warp, 4) && f->residual == g->residual && f->yaw == g->yaw &&
+                  f->pitch == g->pitch && f->phone == g->phone && f->viseme == g->viseme &&
+                  f->segment == g->segment);
     }
     EVS_CHECK(a->nsegments == b->nsegments && a->nunits == b->nunits);
     EVS_CHECK(!memcmp(a->segments, b->segments, sizeof(EvsSegment) * a->nsegments));

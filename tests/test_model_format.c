@@ -176,7 +176,7 @@ static void check_layout(const uint8_t *file, size_t size, const Sec *s, int ns,
     static const char *order[] = {"GEOM", "MASK", "BKGD", "FRAM", "SEGM", "UNIT",
                                   "CLIP", "PHON", "VISM", "SMPL", "CARR", "END "};
     size_t npx = (size_t)m->width * m->height;
-    EVS_CHECK(size > 16 && !memcmp(file, "EVSMODEL", 8) && u32(file + 8) == 2 &&
+    EVS_CHECK(size > 16 && !memcmp(file, "EVSMODEL", 8) && u32(file + 8) == 3 &&
               u32(file + 12) == 0);
     EVS_CHECK(ns == 12 + m->nregions);
     for (int k = 0, o = 0; k < ns; k++) {
@@ -237,14 +237,15 @@ static void check_layout(const uint8_t *file, size_t size, const Sec *s, int ns,
 
     const Sec *fr = &s[3 + m->nregions], *sg = fr + 1, *un = fr + 2, *cl = fr + 3, *ph = fr + 4,
               *vi = fr + 5, *sm = fr + 6, *ca = fr + 7, *end = fr + 8;
-    EVS_CHECK(fr->len == 48 * (size_t)m->nframes);
-    for (int n = 0; n < m->nframes && fr->len == 48 * (size_t)m->nframes; n++) {
-        const uint8_t *p = fr->pay + 48 * (size_t)n;
+    EVS_CHECK(fr->len == 56 * (size_t)m->nframes);
+    for (int n = 0; n < m->nframes && fr->len == 56 * (size_t)m->nframes; n++) {
+        const uint8_t *p = fr->pay + 56 * (size_t)n;
         const EvsFrame *f = &m->frames[n];
         EVS_CHECK_MSG(i32(p) == f->clip && i32(p + 4) == f->index && f64(p + 8) == f->time &&
                           same_f32(p + 16, f->warp, 4) && f32(p + 32) == f->residual &&
-                          i32(p + 36) == f->phone && i32(p + 40) == f->viseme &&
-                          i32(p + 44) == f->segment,
+                          f32(p + 36) == f->yaw && f32(p + 40) == f->pitch &&
+                          i32(p + 44) == f->phone && i32(p + 48) == f->viseme &&
+                          i32(p + 52) == f->segment,
                       "frame %d", n);
     }
     EVS_CHECK(sg->len == 36 * (size_t)m->nsegments);
@@ -296,62 +297,65 @@ static void check_variants(const Sec *s, int ns, const EvsModel *m)
     static const uint8_t extra[5] = {1, 2, 3, 4, 5};
     const Sec xtra = {"XTRA", extra, sizeof(extra)};
 
-    expect("as read", s, ns, 2, -1, 0, NULL);
+    expect("as read", s, ns, 3, -1, 0, NULL);
     /* An unknown section is skipped wherever it stands after GEOM ... */
     memcpy(v, s, sizeof(Sec) * 1), v[1] = xtra, memcpy(v + 2, s + 1, sizeof(Sec) * (ns - 1));
-    expect("unknown section skipped", v, ns + 1, 2, -1, 0, NULL);
+    expect("unknown section skipped", v, ns + 1, 3, -1, 0, NULL);
     /* ... but its CRC is still checked, */
-    expect("unknown section, bad CRC", v, ns + 1, 2, 1, EVS_ERR_CRC, "bad CRC");
+    expect("unknown section, bad CRC", v, ns + 1, 3, 1, EVS_ERR_CRC, "bad CRC");
     /* and nothing but END may come before GEOM. */
     v[0] = xtra, memcpy(v + 1, s, sizeof(Sec) * ns);
-    expect("section before GEOM", v, ns + 1, 2, -1, EVS_ERR_FORMAT, "before GEOM");
-    expect("bad CRC in a known section", s, ns, 2, fram, EVS_ERR_CRC, "'FRAM'");
-    expect("version 3", s, ns, 3, -1, EVS_ERR_VERSION, "newer");
+    expect("section before GEOM", v, ns + 1, 3, -1, EVS_ERR_FORMAT, "before GEOM");
+    expect("bad CRC in a known section", s, ns, 3, fram, EVS_ERR_CRC, "'FRAM'");
+    expect("version 4", s, ns, 4, -1, EVS_ERR_VERSION, "newer");
     /* version 1 files have no real samples: refused with what to do */
     expect("version 1", s, ns, 1, -1, EVS_ERR_VERSION, "rebuild with evs build");
+    /* version 2 files have no head pose per frame: refused the same way */
+    expect("version 2", s, ns, 2, -1, EVS_ERR_VERSION,
+           "no head-pose estimates; rebuild with evs build");
     expect("version 0", s, ns, 0, -1, EVS_ERR_FORMAT, "bad format version");
 
     memcpy(v, s, sizeof(Sec) * 2), v[2] = s[1], memcpy(v + 3, s + 2, sizeof(Sec) * (ns - 2));
-    expect("duplicate MASK", v, ns + 1, 2, -1, EVS_ERR_FORMAT, "duplicate section 'MASK'");
+    expect("duplicate MASK", v, ns + 1, 3, -1, EVS_ERR_FORMAT, "duplicate section 'MASK'");
     memcpy(v, s, sizeof(Sec) * 4), v[4] = s[3], memcpy(v + 5, s + 4, sizeof(Sec) * (ns - 4));
-    expect("one REGN too many", v, ns + 1, 2, -1, EVS_ERR_FORMAT, "more regions than declared");
+    expect("one REGN too many", v, ns + 1, 3, -1, EVS_ERR_FORMAT, "more regions than declared");
     memcpy(v, s, sizeof(Sec) * 3), memcpy(v + 3, s + 4, sizeof(Sec) * (ns - 4));
-    expect("one REGN missing", v, ns - 1, 2, -1, EVS_ERR_FORMAT, "region sections present");
+    expect("one REGN missing", v, ns - 1, 3, -1, EVS_ERR_FORMAT, "region sections present");
     for (int k = 1; k < ns - 1; k++) {
         if (!strcmp(s[k].tag, "REGN") || !strcmp(s[k].tag, "CARR"))
             continue;
         char want[64];
         snprintf(want, sizeof(want), "required section '%s' missing", s[k].tag);
         memcpy(v, s, sizeof(Sec) * k), memcpy(v + k, s + k + 1, sizeof(Sec) * (ns - k - 1));
-        expect(want, v, ns - 1, 2, -1, EVS_ERR_FORMAT, want);
+        expect(want, v, ns - 1, 3, -1, EVS_ERR_FORMAT, want);
     }
 
     /* The carrier is optional: without it the model still loads. */
     memcpy(v, s, sizeof(Sec) * (ns - 2)), v[ns - 2] = s[ns - 1];
-    expect("no carrier", v, ns - 1, 2, -1, 0, NULL);
+    expect("no carrier", v, ns - 1, 3, -1, 0, NULL);
 
     /* Payload sizes: one byte more or four less than the counts imply. */
     static uint8_t buf[8192];
     memcpy(v, s, sizeof(Sec) * ns);
     EVS_CHECK(s[0].len + 1 <= sizeof(buf));
     memcpy(buf, s[0].pay, s[0].len), buf[s[0].len] = 0, v[0].pay = buf, v[0].len = s[0].len + 1;
-    expect("GEOM one byte long", v, ns, 2, -1, EVS_ERR_FORMAT, "1 unexpected extra bytes");
+    expect("GEOM one byte long", v, ns, 3, -1, EVS_ERR_FORMAT, "1 unexpected extra bytes");
     memcpy(v, s, sizeof(Sec) * ns), v[fram].len -= 4;
-    expect("FRAM four bytes short", v, ns, 2, -1, EVS_ERR_FORMAT, "payload too short");
+    expect("FRAM four bytes short", v, ns, 3, -1, EVS_ERR_FORMAT, "payload too short");
     /* The source frame in BKGD is optional: without it the model still loads. */
     memcpy(v, s, sizeof(Sec) * ns), v[2].len = 3 * (size_t)m->width * m->height + 16;
-    expect("BKGD without the source frame", v, ns, 2, -1, 0, NULL);
+    expect("BKGD without the source frame", v, ns, 3, -1, 0, NULL);
 
     /* GEOM fields the loader refuses. */
     memcpy(v, s, sizeof(Sec) * ns), v[0].pay = buf;
     memcpy(buf, s[0].pay, 108), memset(buf, 0, 4);
-    expect("width 0", v, ns, 2, -1, EVS_ERR_FORMAT, "bad canonical frame");
+    expect("width 0", v, ns, 3, -1, EVS_ERR_FORMAT, "bad canonical frame");
     memcpy(buf, s[0].pay, 108), memset(buf + 76, 'a', 32);
-    expect("phone set name without NUL", v, ns, 2, -1, EVS_ERR_FORMAT, "unterminated name");
+    expect("phone set name without NUL", v, ns, 3, -1, EVS_ERR_FORMAT, "unterminated name");
     memcpy(buf, s[0].pay, 108), buf[40] = 17;
-    expect("17 regions", v, ns, 2, -1, EVS_ERR_FORMAT, "bad region count");
+    expect("17 regions", v, ns, 3, -1, EVS_ERR_FORMAT, "bad region count");
     memcpy(buf, s[0].pay, 108), memset(buf + 56, 0xff, 4);
-    expect("negative unit count", v, ns, 2, -1, EVS_ERR_FORMAT, "negative unit count");
+    expect("negative unit count", v, ns, 3, -1, EVS_ERR_FORMAT, "negative unit count");
 
     /* Strings: at most 4096 bytes, no NUL inside. */
     memcpy(v, s, sizeof(Sec) * ns);
@@ -359,10 +363,10 @@ static void check_variants(const Sec *s, int ns, const EvsModel *m)
     memset(buf, 'a', sizeof(buf));
     buf[0] = 0x01, buf[1] = 0x10, buf[2] = buf[3] = 0; /* 4097 */
     v[phon].pay = buf, v[phon].len = 4 + 4097;
-    expect("phone name of 4097 bytes", v, ns, 2, -1, EVS_ERR_FORMAT, "string too long");
+    expect("phone name of 4097 bytes", v, ns, 3, -1, EVS_ERR_FORMAT, "string too long");
     memcpy(buf, s[phon].pay, s[phon].len), buf[4] = 0;
     v[phon].len = s[phon].len;
-    expect("NUL in a phone name", v, ns, 2, -1, EVS_ERR_FORMAT, "NUL in string");
+    expect("NUL in a phone name", v, ns, 3, -1, EVS_ERR_FORMAT, "NUL in string");
 }
 
 /* The sample repeats values (phone = viseme = clip, five counts of 2), so a

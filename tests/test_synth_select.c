@@ -233,5 +233,64 @@ int main(void)
         EVS_CHECK(out[0] == 1 && out[1] == 1 && out[2] == 1);
         evs_geograph_free(&g);
     }
+    /* the pose term: of two candidates with equal E the one nearer the
+     * target pose is taken, whichever the target; a near-pose candidate
+     * with a slightly higher E beats a far one; no term without poses */
+    {
+        /* phone 0: node 0 (class 0); phone 1: nodes 1 and 2 (class 1), at
+         * the same distance from node 0 and from phone 2's node 3 */
+        float x[8] = {0, 0, 1, 0, -1, 0, 0, 2};
+        int off[4] = {0, 1, 3, 4}, cand[4] = {0, 1, 2, 3}, cls[3] = {0, 1, 2}, out[3];
+        float pose[8] = {0, 0, 10, 0, -10, 0, 0, 0}; /* yaw, pitch per node */
+        EvsGeoGraph *g = NULL;
+        EvsSelector *sel = NULL;
+        EVS_CHECK(evs_geograph_new(&g, x, 2, 4, 2, NULL) == 0);
+        EVS_CHECK(evs_select_units(out, NULL, g, cls, 3, off, cand, 3, 0) == 0);
+        EVS_CHECK_MSG(out[1] == 1, "without a pose the tie goes to the lower node (got %d)",
+                      out[1]);
+        for (int want = 1; want <= 2; want++) {
+            float target[6] = {0, 0, want == 1 ? 9.0f : -9.0f, 0, 0, 0};
+            EVS_CHECK(evs_selector_new(&sel, g, cls, 3, off, cand, 3, 0, NULL) == 0);
+            EVS_CHECK(evs_selector_set_pose(sel, pose, target, 0.5) == 0);
+            for (int i = 0; i < 3; i++)
+                EVS_CHECK(evs_selector_next(sel, &out[i], NULL) == i);
+            EVS_CHECK_MSG(out[1] == want, "target yaw %+.0f: got node %d, want %d", target[2],
+                          out[1], want);
+            /* too late once a phone is chosen */
+            EVS_CHECK(evs_selector_set_pose(sel, pose, target, 0.5) == EVS_ERR_INVAL);
+            evs_selector_free(&sel);
+        }
+        /* pitch counts the same way */
+        float pose_p[8] = {0, 0, 0, -8, 0, 8, 0, 0}, target_p[6] = {0, 0, 0, 6, 0, 0};
+        EVS_CHECK(evs_selector_new(&sel, g, cls, 3, off, cand, 3, 0, NULL) == 0);
+        EVS_CHECK(evs_selector_set_pose(sel, pose_p, target_p, 0.5) == 0);
+        for (int i = 0; i < 3; i++)
+            EVS_CHECK(evs_selector_next(sel, &out[i], NULL) == i);
+        EVS_CHECK_MSG(out[1] == 2, "target pitch +6: got node %d, want 2", out[1]);
+        evs_selector_free(&sel);
+        evs_geograph_free(&g);
+
+        /* node 2 a little farther (E 6.42 against 6): without the pose term
+         * node 1 wins; 20 degrees off the target costs it the choice */
+        float x2[8] = {0, 0, 1, 0, -1.1f, 0, 0, 2};
+        float target2[6] = {0, 0, -10, 0, 0, 0};
+        EVS_CHECK(evs_geograph_new(&g, x2, 2, 4, 2, NULL) == 0);
+        EVS_CHECK(evs_select_units(out, NULL, g, cls, 3, off, cand, 3, 0) == 0);
+        EVS_CHECK(out[1] == 1);
+        EVS_CHECK(evs_selector_new(&sel, g, cls, 3, off, cand, 3, 0, NULL) == 0);
+        EVS_CHECK(evs_selector_set_pose(sel, pose, target2, 0.5) == 0);
+        for (int i = 0; i < 3; i++)
+            EVS_CHECK(evs_selector_next(sel, &out[i], NULL) == i);
+        EVS_CHECK_MSG(out[1] == 2, "near-pose candidate with a slightly higher E: got %d", out[1]);
+        evs_selector_free(&sel);
+        /* weight 0 turns the term off */
+        EVS_CHECK(evs_selector_new(&sel, g, cls, 3, off, cand, 3, 0, NULL) == 0);
+        EVS_CHECK(evs_selector_set_pose(sel, pose, target2, 0) == 0);
+        for (int i = 0; i < 3; i++)
+            EVS_CHECK(evs_selector_next(sel, &out[i], NULL) == i);
+        EVS_CHECK(out[1] == 1);
+        evs_selector_free(&sel);
+        evs_geograph_free(&g);
+    }
     return EVS_CHECK_DONE();
 }

@@ -1,16 +1,22 @@
 /* `evs info`: what a model file holds (frames used and lost, duration,
- * regions with K and energy kept, units per viseme class, file size). */
+ * pose range, regions with K and energy kept, units per viseme class, file
+ * size); `--frames` lists every kept frame's pose. */
 #include "evs_cli.h"
 #include "evs_model.h"
 
+#include <math.h>
 #include <stdlib.h>
 #include <sys/stat.h>
 
 static int run(int argc, char **argv)
 {
     const char **pos = NULL;
-    int npos = 0, rc;
-    EvsOption opts[] = {{NULL, 0, 0, NULL, NULL, NULL, 0, 0, 0}};
+    int npos = 0, rc, frames = 0;
+    EvsOption opts[] = {{"frames", 0, EVS_OPT_FLAG, &frames, NULL,
+                         "also list every kept frame: clip, index, time, residual, roll, scale, "
+                         "yaw, pitch",
+                         0, 0, 0},
+                        {NULL, 0, 0, NULL, NULL, NULL, 0, 0, 0}};
     const EvsCommandSpec spec = {"info", "MODEL", "describe a model file", opts, 1, 1};
     if ((rc = evs_cli_parse(&spec, argc, argv, &pos, &npos)) != 0)
         return rc;
@@ -31,9 +37,12 @@ static int run(int argc, char **argv)
     if (evs_model_pose_stats(m, &ps) == 0 && m->nframes > 0)
         printf(
             "pose:         tracking residual mean %.4f, 95th pct %.4f, max %.4f (%d above %.3f); "
-            "roll %+.1f to %+.1f deg, scale x%.3f to x%.3f (2nd-98th pct, from the median)\n",
+            "roll %+.1f to %+.1f deg, scale x%.3f to x%.3f (2nd-98th pct, from the median); "
+            "yaw %+.1f to %+.1f deg (+: nose to image right), pitch %+.1f to %+.1f deg from the "
+            "median (+: down) (2nd-98th pct)\n",
             ps.residual_mean, ps.residual_p95, ps.residual_max, ps.high, EVS_MODEL_RESIDUAL_HIGH,
-            ps.roll_lo, ps.roll_hi, ps.scale_lo, ps.scale_hi);
+            ps.roll_lo, ps.roll_hi, ps.scale_lo, ps.scale_hi, ps.yaw_lo, ps.yaw_hi, ps.pitch_lo,
+            ps.pitch_hi);
     printf("samples:      %.1f MB real samples (%.1f kB per frame), carrier %d frames %.1f MB\n",
            evs_samples_bytes(m->samples) / 1e6,
            m->nframes ? evs_samples_bytes(m->samples) / 1e3 / m->nframes : 0.0, m->ncarrier,
@@ -56,6 +65,15 @@ static int run(int argc, char **argv)
     for (int v = 0; v < m->nvisemes; v++)
         printf("  %-14s %6d%s\n", m->viseme_names[v], cnt[v], cnt[v] ? "" : "  (none!)");
     free(cnt);
+    if (frames) {
+        printf("frames (clip index time residual roll_deg scale yaw_deg pitch_deg):\n");
+        for (int k = 0; k < m->nframes; k++) {
+            const EvsFrame *f = &m->frames[k];
+            printf("  %s %d %.3f %.4f %+.2f %.4f %+.2f %+.2f\n", m->clip_names[f->clip], f->index,
+                   f->time, f->residual, atan2(f->warp[1], f->warp[0]) * 180 / M_PI,
+                   hypot(f->warp[0], f->warp[1]), f->yaw, f->pitch);
+        }
+    }
 end:
     evs_model_free(&m);
     free(pos);

@@ -160,6 +160,12 @@ static int run(int argc, char **argv)
         {"no-context", 0, EVS_OPT_FLAG, &sp->no_context, NULL,
          "ablation: every unit of the viseme class is a candidate (no phone-context pools)", 0, 0,
          0},
+        {"pose-weight", 0, EVS_OPT_DOUBLE, &sp->pose_weight, "W",
+         "weight of the head-pose term of unit selection: 5 degrees off the target pose costs W "
+         "times a typical join (default 0.5)",
+         0.001, 1000, 0},
+        {"no-pose", 0, EVS_OPT_FLAG, &sp->no_pose, NULL,
+         "ablation: select units without regard to head pose", 0, 0, 0},
         {"still", 0, EVS_OPT_FLAG, &sp->still, NULL,
          "one still frame with the face pasted (no real head motion from the model's carrier)", 0,
          0, 0},

@@ -60,20 +60,23 @@ static int onto_tracker_start(const EvsModel *m, const EvsImage *vf, const char 
 /* Frames of --onto measured for its appearance (2 s at 25 fps). */
 #define ONTO_APPEARANCE_FRAMES 50
 
-/* The appearance of the video being dubbed: every region's mean
- * coefficients over its first tracked frames, so the new mouth carries the
- * video's own lighting rather than that of the corpus recordings. */
-static int onto_appearance(const EvsModel *m, EvsSynth *s, EvsSynthPlan *plan, const char *path)
+/* What the plan needs of the video being dubbed: the appearance (every
+ * region's mean coefficients over its first tracked frames, so the new
+ * mouth carries the video's own lighting rather than that of the corpus
+ * recordings) and the head pose of every frame (so the units selected
+ * look the way the head they are pasted into is turned). */
+static int onto_measure(const EvsModel *m, EvsSynth *s, EvsSynthPlan *plan, const char *path)
 {
     EvsVideoReader *vr = NULL;
     EvsTracker *tr = NULL;
-    EvsImage *canon = NULL, *vf = NULL;
+    EvsImage *canon = NULL, *vf = NULL, *ref = NULL;
     double **acc = calloc((size_t)m->nregions, sizeof(double *)), pts;
-    float *c = NULL;
-    int rc, used = 0, maxk = 0;
+    float *c = NULL, *pose = NULL, last[2] = {0, 0};
+    int rc, used = 0, maxk = 0, nf = plan->nframes, npose = 0;
     for (int r = 0; r < m->nregions; r++)
         maxk = m->regions[r].rank > maxk ? m->regions[r].rank : maxk;
-    if (!acc || !(c = malloc(sizeof(float) * (size_t)(maxk + 1)))) {
+    if (!acc || !(c = malloc(sizeof(float) * (size_t)(maxk + 1))) ||
+        !(pose = malloc(sizeof(float) * 2 * (size_t)(nf + 1)))) {
         rc = evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
         goto end;
     }
@@ -85,7 +88,12 @@ static int onto_appearance(const EvsModel *m, EvsSynth *s, EvsSynthPlan *plan, c
     if ((rc = evs_video_open(&vr, path, 0)) < 0 ||
         (rc = evs_image_alloc(&canon, m->width, m->height, EVS_PIX_RGBF)) < 0)
         goto end;
-    for (int f = 0; f < ONTO_APPEARANCE_FRAMES; f++) {
+    /* the model's pitch is relative to its first kept frame */
+    if (m->samples && m->nframes > 0 &&
+        ((rc = evs_image_alloc(&ref, m->width, m->height, EVS_PIX_RGB24)) < 0 ||
+         (rc = evs_samples_read(m->samples, ref, 0)) < 0))
+        goto end;
+    for (int f = 0; f < nf; f++) {
         EvsTrackResult res;
         EvsWarp w0;
         if ((rc = evs_video_read(vr, &vf, &pts, EVS_PIX_RGB24)) <= 0)
@@ -94,10 +102,15 @@ static int onto_appearance(const EvsModel *m, EvsSynth *s, EvsSynthPlan *plan, c
             goto end;
         if ((rc = evs_tracker_step(tr, &res, vf)) < 0)
             goto end;
-        if (res.lost)
+        /* a lost frame keeps the last pose, as its paste keeps the last warp */
+        if (!res.lost) {
+            if ((rc = evs_warp_image(canon, vf, &res.warp)) < 0 ||
+                (rc = evs_pose_estimate(&last[0], &last[1], canon, m->face_box, ref)) < 0)
+                goto end;
+        }
+        pose[2 * f] = last[0], pose[2 * f + 1] = last[1], npose = f + 1;
+        if (res.lost || f >= ONTO_APPEARANCE_FRAMES)
             continue;
-        if ((rc = evs_warp_image(canon, vf, &res.warp)) < 0)
-            goto end;
         for (int r = 0; r < m->nregions; r++) {
             if ((rc = evs_model_project_image(m, c, r, canon)) < 0)
                 goto end;
@@ -115,13 +128,18 @@ static int onto_appearance(const EvsModel *m, EvsSynth *s, EvsSynthPlan *plan, c
         if ((rc = evs_synth_plan_set_appearance(s, plan, r, c)) < 0)
             goto end;
     }
-    evs_verbose("synth: appearance of %s from %d tracked frames\n", path, used);
+    if (npose > 0 && (rc = evs_synth_plan_set_target_pose(s, plan, pose, npose)) < 0)
+        goto end;
+    evs_verbose("synth: appearance of %s from %d tracked frames, head pose of %d\n", path, used,
+                npose);
 end:
     for (int r = 0; acc && r < m->nregions; r++)
         free(acc[r]);
     free(acc);
     free(c);
+    free(pose);
     evs_image_free(&canon);
+    evs_image_free(&ref);
     evs_tracker_free(&tr);
     evs_video_free(&vr);
     return rc;
@@ -239,7 +257,7 @@ static int run_one(const EvsSynthOpts *o, const EvsModel *m, EvsSynth *s, double
         goto end;
     t_plan = evs_seconds() - t_plan;
     nframes = plan->nframes;
-    if (o->onto && (rc = onto_appearance(m, s, plan, o->onto)) < 0)
+    if (o->onto && (rc = onto_measure(m, s, plan, o->onto)) < 0)
         goto end;
     if (o->onto && lab_end > nframes / fps + 1.0 / fps)
         evs_warn("synth", "the labels last %.3f s and %s %.3f s; the labels after its end are cut",

@@ -426,9 +426,17 @@ static int pass_track(EvsBuilder *b)
                                .phone = -1,
                                .viseme = -1,
                                .segment = -1};
-                if ((rc = add_frame(b, &fr)) < 0)
-                    goto end;
                 if ((rc = evs_warp_image(b->canon, f, &tr.warp)) < 0)
+                    goto end;
+                /* out-of-plane pose, which the similarity warp cannot hold,
+                 * measured on the registered face; pitch against the first
+                 * kept frame's */
+                if (!b->pose_ref &&
+                    (rc = evs_image_convert_new(&b->pose_ref, b->canon, EVS_PIX_RGBF)) < 0)
+                    goto end;
+                if ((rc = evs_pose_estimate(&fr.yaw, &fr.pitch, b->canon, b->m->face_box,
+                                            b->pose_ref)) < 0 ||
+                    (rc = add_frame(b, &fr)) < 0)
                     goto end;
                 for (int r = 0; r < b->m->nregions; r++)
                     extract(b, &b->m->regions[r], &EVS_M(b->batch[r], 0, b->nbatch));
@@ -926,6 +934,7 @@ static void builder_clear(EvsBuilder *b)
     evs_tracker_free(&b->tracker);
     evs_phoneset_free(&b->ps);
     evs_image_free(&b->canon);
+    evs_image_free(&b->pose_ref);
     free(b->all_resid);
     free(b->all_lost);
     free(b->all_clip);

@@ -40,8 +40,9 @@ struct EvsBuilder {
     EvsIsvd *isvd[EVS__MAX_REGIONS];
     EvsMat *batch[EVS__MAX_REGIONS]; /* dim x batch textures */
     int nbatch;
-    EvsImage *canon; /* RGBF canonical frame */
-    float *tex;      /* one region's texture, for evs_region_gather */
+    EvsImage *canon;    /* RGBF canonical frame */
+    EvsImage *pose_ref; /* the first kept frame's canon, the reference of pitch */
+    float *tex;         /* one region's texture, for evs_region_gather */
     int capframes;
     /* Every decoded frame, kept or lost, for the report. */
     float *all_resid;

@@ -35,8 +35,9 @@
 #define EVS_BUILD_BATCH 25 /* frames per eigenspace update */
 
 /* Current model file format version; files with a larger one are refused,
- * and so are version 1 files, which lack the real samples. */
-#define EVS_MODEL_VERSION 2
+ * and so are version 1 files, which lack the real samples, and version 2
+ * files, which lack the per-frame head pose (yaw, pitch). */
+#define EVS_MODEL_VERSION 3
 
 /* Codec of the real samples evs build stores (docs/MODEL_FORMAT.md, "Real
  * samples", has the measurements behind the choice). */
@@ -71,6 +72,8 @@ typedef struct EvsFrame {
     double time;    /* presentation time in seconds within its video */
     float warp[4];  /* canonical -> source image: a, b, tx, ty */
     float residual; /* tracking residual (RMS over the face, [0,1] units) */
+    float yaw;      /* out-of-plane head turn, degrees, + nose to image right (evs_pose_estimate) */
+    float pitch;    /* nod, degrees from the model's first kept frame, + looking down */
     int phone;      /* index into phone_names covering the frame, -1 when unlabelled */
     int viseme;     /* viseme class covering the frame, -1 when unlabelled */
     int segment;    /* index into segments, -1 when unlabelled */
@@ -238,6 +241,8 @@ typedef struct EvsPoseStats {
     int high;                  /* frames with residual above EVS_MODEL_RESIDUAL_HIGH */
     double roll_lo, roll_hi;   /* in-plane rotation, degrees from the median (2nd, 98th pct) */
     double scale_lo, scale_hi; /* warp scale over the median (2nd, 98th percentile) */
+    double yaw_lo, yaw_hi;     /* head turn, degrees (2nd, 98th percentile; not from the median) */
+    double pitch_lo, pitch_hi; /* nod, degrees from the median (2nd, 98th percentile) */
 } EvsPoseStats;
 
 /** Pose range of the kept frames (tracking residual, in-plane roll and
@@ -246,6 +251,32 @@ int evs_model_pose_stats(const EvsModel *self, EvsPoseStats *st);
 /** One warning line (domain @p domain) when the mean residual is above
  *  EVS_MODEL_RESIDUAL_HIGH. */
 void evs_model_pose_warn(const EvsModel *self, const char *domain);
+
+/* Depth of the nose in front of the eyes and brows, in face-box widths:
+ * the parallax between the two over a head turn of angle t is this depth
+ * times sin t. Anthropometric (about 4 cm on a 16-cm detector box), not
+ * fitted; it sets the scale of the degrees, not their sign or order. */
+#define EVS_POSE_DEPTH 0.25
+/* Largest shift searched between two bands, in face-box widths (+-0.12
+ * is a parallax of about 29 degrees at EVS_POSE_DEPTH; a band's mirror
+ * axis is searched over twice that). */
+#define EVS_POSE_SEARCH 0.12
+
+/** Out-of-plane head pose of a registered face image (a canonical crop, or
+ *  any image with @p box the face's detector box), from the parallax of
+ *  the nose against the eyes (the similarity warp of tracking carries no
+ *  yaw or pitch). Yaw: the mirror-symmetry axis of the nose band against
+ *  that of the eye band, absolute (0 for a face symmetric about one
+ *  column); positive when the nose moves to image right. Pitch: the
+ *  vertical shift of the nose band against that of the eye band between
+ *  @p face and @p ref (the same person's reference crop, e.g. the model's
+ *  first frame), so relative to @p ref; positive looking down; 0 without
+ *  a reference. Both in degrees, asin(parallax / (EVS_POSE_DEPTH box w)).
+ *  @param face RGB24 or RGBF @param box x, y, w, h in @p face's pixels
+ *  @param ref NULL, or an image of @p face's size
+ *  @return 0 or a negative code (EVS_ERR_INVAL, EVS_ERR_NOMEM). */
+int evs_pose_estimate(float *yaw, float *pitch, const EvsImage *face, const float box[4],
+                      const EvsImage *ref);
 
 /* ------------------------------------------------------ real samples */
 

@@ -92,8 +92,10 @@ static const Field region_layout[] = {
     F64(EvsRegion, energy),
 };
 static const Field frame_layout[] = {
-    I32(EvsFrame, clip),        I32(EvsFrame, index), F64(EvsFrame, time),   F32(EvsFrame, warp, 4),
-    F32(EvsFrame, residual, 1), I32(EvsFrame, phone), I32(EvsFrame, viseme), I32(EvsFrame, segment),
+    I32(EvsFrame, clip),     I32(EvsFrame, index),       F64(EvsFrame, time),
+    F32(EvsFrame, warp, 4),  F32(EvsFrame, residual, 1), F32(EvsFrame, yaw, 1),
+    F32(EvsFrame, pitch, 1), I32(EvsFrame, phone),       I32(EvsFrame, viseme),
+    I32(EvsFrame, segment),
 };
 static const Field segment_layout[] = {
     I32(EvsSegment, clip),   F64(EvsSegment, start), F64(EvsSegment, end),  I32(EvsSegment, phone),
@@ -668,8 +670,8 @@ static int parse(const uint8_t *p, size_t size, const char *name, EvsModel *m)
         return evs_fail(EVS_ERR_FORMAT, "model", "%s: bad format version %d", name, m->version);
     if (m->version < EVS_MODEL_VERSION)
         return evs_fail(EVS_ERR_VERSION, "model",
-                        "%s: format version %d has no real samples; rebuild with evs build", name,
-                        m->version);
+                        "%s: format version %d has no %s; rebuild with evs build", name, m->version,
+                        m->version == 1 ? "real samples" : "head-pose estimates");
     size_t off = 16;
     const AVCRC *tab = av_crc_get_table(AV_CRC_32_IEEE_LE);
     while (!ended) {

@@ -50,6 +50,11 @@
  * bundled GRID s1 clips: median 0.046, 99th percentile 0.115; 25 of 4500
  * frames go). */
 #define EVS_SYNTH_RESIDUAL_FAILED 0.12
+/* Weight of the head-pose term of unit selection: a candidate
+ * EVS_SYNTH_POSE_SCALE (5) degrees of yaw/pitch away from the target pose
+ * (the carrier's or the --onto frame's at the phone's centre) costs this
+ * times the phone's median join cost (docs/SYNTHESIS.md, "Pose"). */
+#define EVS_SYNTH_POSE_WEIGHT 0.5
 /* Labels longer than this are refused rather than rendered for hours. */
 #define EVS_SYNTH_MAX_SECONDS 3600.0
 
@@ -175,6 +180,9 @@ typedef struct EvsSynthParams {
     int eigen_render;   /* 1: draw regions from the eigenspace, t = U c + m
                            (the paper's II-B rendering; ablation), not from
                            the model's real samples */
+    double pose_weight; /* weight of the head-pose term of selection (<= 0:
+                           EVS_SYNTH_POSE_WEIGHT) */
+    int no_pose;        /* 1: no head-pose term (ablation) */
 } EvsSynthParams;
 
 /** Defaults: beta 2, auto graph, full method. @param p out. */
@@ -258,6 +266,16 @@ void evs_synth_plan_free(EvsSynthPlan **self);
  *  @return 0 or EVS_ERR_INVAL for a bad region. */
 int evs_synth_plan_set_appearance(const EvsSynth *self, EvsSynthPlan *plan, int r,
                                   const float *mean);
+/** Select units near the head pose of the frames they will be shown with,
+ *  e.g. those of the video being dubbed (--onto): by default a plan's target
+ *  is the pose of the carrier frame (upper face) each phone's centre shows.
+ *  Call before any frame is planned.
+ *  @param pose yaw, pitch (degrees, evs_pose_estimate with the model's first
+ *         sample as reference) of each of @p n output frames; frames beyond
+ *         n take the last
+ *  @return 0, or EVS_ERR_INVAL when the plan has started. */
+int evs_synth_plan_set_target_pose(const EvsSynth *self, EvsSynthPlan *plan, const float *pose,
+                                   int n);
 /** The offset evs_synth_plan_set_appearance adds for a recording whose
  *  region @p r has mean coefficients @p mean (zero with raw_appearance).
  *  @param off rank floats out @return 0 or EVS_ERR_INVAL. */

@@ -42,6 +42,7 @@ struct EvsSynth {
     float *tw;                /* scratch: blend weight per region */
     float **coef_a, **coef_b; /* scratch: the two vectors a region blends */
     int nnodes, *g2f, *f2g;   /* graph node <-> model frame (outliers are no node) */
+    float *node_pose;         /* yaw, pitch per graph node */
     float **coef;             /* scratch: one vector per region */
     /* Per-recording appearance (docs/SYNTHESIS.md): off[r] is rank x nclips,
      * each recording's mean coefficients minus the corpus mean mu[r]; xn[r]
@@ -105,6 +106,7 @@ void evs_synth_free(EvsSynth **self)
     evs_geotable_free(&s->table);
     free(s->g2f);
     free(s->f2g);
+    free(s->node_pose);
     free(s->cand_off);
     free(s->cand);
     free(s->fixed);
@@ -277,6 +279,18 @@ end:
     return rc;
 }
 
+/* Yaw and pitch of every graph node, for the pose term of selection. */
+static int node_poses(EvsSynth *s)
+{
+    if (!(s->node_pose = malloc(sizeof(float) * 2 * (size_t)(s->nnodes + 1))))
+        return evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
+    for (int g = 0; g < s->nnodes; g++) {
+        const EvsFrame *f = &s->m->frames[s->g2f[g]];
+        s->node_pose[2 * g] = f->yaw, s->node_pose[2 * g + 1] = f->pitch;
+    }
+    return 0;
+}
+
 /* Recordings made in different sessions differ in lighting, white balance
  * and make-up far more than in mouth shape: in a GRID model the leading
  * mouth coefficients mostly tell sessions apart. Each recording's mean
@@ -410,7 +424,7 @@ int evs_synth_new(EvsSynth **out, const EvsModel *m, const EvsSynthParams *p)
     evs_model_pose_warn(m, "synth");
 
     const EvsRegion *R = &m->regions[m->mouth];
-    if ((rc = normalise(s)) < 0 || (rc = choose_nodes(s)) < 0)
+    if ((rc = normalise(s)) < 0 || (rc = choose_nodes(s)) < 0 || (rc = node_poses(s)) < 0)
         goto end;
     int nn = s->nnodes;
 
@@ -807,6 +821,54 @@ const float *evs_synth_coeffs(const EvsSynth *self, int r)
     return r >= 0 && r < self->m->nregions ? self->xn[r] : NULL;
 }
 
+/* Output frame at the centre of phone i. */
+static int phone_frame(const EvsSynthPlan *p, int i)
+{
+    long f = lround(0.5 * (p->start[i] + p->end[i]) * p->fps);
+    return (int)(f < 0 ? 0 : f >= p->nframes ? p->nframes - 1 : f);
+}
+
+/* Tells the selector the pose each phone's unit should have: @p pose per
+ * output frame (n of them), or, with NULL, the pose of the model frame the
+ * upper face shows at the phone's centre (over the carrier, the carrier
+ * frame the mouth is pasted into). */
+static int set_target_pose(const EvsSynth *self, EvsSynthPlan *p, const float *pose, int n)
+{
+    const EvsModel *m = self->m;
+    EvsPlanStream *st = p->stream;
+    if (!st || !st->sel || self->p.no_pose)
+        return 0;
+    float *t = malloc(sizeof(float) * 2 * (size_t)p->nphones);
+    if (!t)
+        return evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
+    int up = m->mouth == 0 && m->nregions > 1 ? 1 : 0;
+    for (int i = 0; i < p->nphones; i++) {
+        int f = phone_frame(p, i);
+        if (pose) {
+            f = f < n ? f : n - 1;
+            t[2 * i] = pose[2 * f], t[2 * i + 1] = pose[2 * f + 1];
+        } else {
+            const EvsTrajPoint *q = &p->traj[up][f];
+            const EvsFrame *fr = &m->frames[q->t < 0.5f ? q->a : q->b];
+            t[2 * i] = fr->yaw, t[2 * i + 1] = fr->pitch;
+        }
+    }
+    double w = self->p.pose_weight > 0 ? self->p.pose_weight : EVS_SYNTH_POSE_WEIGHT;
+    int rc = evs_selector_set_pose(st->sel, self->node_pose, t, w);
+    free(t);
+    return rc;
+}
+
+int evs_synth_plan_set_target_pose(const EvsSynth *self, EvsSynthPlan *plan, const float *pose,
+                                   int n)
+{
+    if (!pose || n <= 0)
+        return evs_fail(EVS_ERR_INVAL, "synth", "target pose: no frames");
+    if (plan->ready > 0 || (plan->stream && plan->stream->next > 0))
+        return evs_fail(EVS_ERR_INVAL, "synth", "target pose: the plan has started");
+    return set_target_pose(self, plan, pose, n);
+}
+
 int evs_synth_plan_advance(EvsSynth *self, EvsSynthPlan *plan, int frame)
 {
     const EvsModel *m = self->m;
@@ -995,6 +1057,9 @@ int evs_synth_plan_stream_new(EvsSynth *self, EvsSynthPlan **out, const EvsLabel
         if (r != m->mouth && (rc = evs_interp_walk(p->traj[r], self->walk_lo, self->walk_hi, fps,
                                                    io.corpus_fps, nframes)) < 0)
             goto end;
+    /* each phone's unit near the pose of the head it will be shown on */
+    if (m->nregions > 1 && (rc = set_target_pose(self, p, NULL, 0)) < 0)
+        goto end;
     for (int r = 0; r < m->nregions; r++) {
         int K = m->regions[r].rank;
         if (!(p->app[r] = malloc(sizeof(float) * (size_t)K + 1))) {

@@ -110,6 +110,10 @@ struct EvsSelector {
     const int *cls, *cand_off, *cand;
     int nphones, nclasses, next, *chosen;
     double alpha;
+    const float *node_pose; /* yaw, pitch per node (borrowed), or NULL: no pose term */
+    float *target;          /* yaw, pitch per phone */
+    double pose_w;
+    double *ev; /* the candidates' E, for their median */
     EvsSelectCache *cache;
     double *dprev, *dnext, *vp, *vn;
     const double **rows;
@@ -128,6 +132,8 @@ void evs_selector_free(EvsSelector **self)
     free(s->vn);
     free(s->rows);
     free(s->rk);
+    free(s->target);
+    free(s->ev);
     free(s);
     *self = NULL;
 }
@@ -175,6 +181,57 @@ int evs_selector_new(EvsSelector **out, const EvsGeoGraph *g, const int *cls, in
     }
     *out = s;
     return 0;
+}
+
+int evs_selector_set_pose(EvsSelector *self, const float *node_pose, const float *target,
+                          double weight)
+{
+    if (self->next > 0)
+        return evs_fail(EVS_ERR_INVAL, "synth",
+                        "selection: the pose is set before the first phone");
+    if (!node_pose || !target || !(weight > 0)) {
+        self->node_pose = NULL;
+        return 0;
+    }
+    int maxc = 0;
+    for (int c = 0; c < self->nclasses; c++) {
+        int m = self->cand_off[c + 1] - self->cand_off[c];
+        maxc = m > maxc ? m : maxc;
+    }
+    if (!self->target && !(self->target = malloc(sizeof(float) * 2 * (size_t)self->nphones)))
+        return evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
+    if (!self->ev && !(self->ev = malloc(sizeof(double) * (size_t)(maxc + 1))))
+        return evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
+    memcpy(self->target, target, sizeof(float) * 2 * (size_t)self->nphones);
+    self->node_pose = node_pose, self->pose_w = weight;
+    return 0;
+}
+
+static int cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return x < y ? -1 : x > y;
+}
+
+/* E(c) += w median(E) (|pose(c) - target| / EVS_SYNTH_POSE_SCALE)^2: a
+ * candidate EVS_SYNTH_POSE_SCALE degrees off the target pose costs w times
+ * the phone's typical join, whatever the scale of the model's mouth
+ * vectors; one at the target's pose costs nothing more. */
+static void add_pose_term(EvsSelector *s, int i, int m)
+{
+    for (int j = 0; j < m; j++)
+        s->ev[j] = s->rk[j].e;
+    qsort(s->ev, (size_t)m, sizeof(double), cmp_double);
+    double med = s->ev[m / 2];
+    if (!(med > 0))
+        med = s->ev[m - 1] > 0 ? s->ev[m - 1] : 1.0;
+    const float *t = s->target + 2 * (size_t)i;
+    double k = s->pose_w * med / (EVS_SYNTH_POSE_SCALE * EVS_SYNTH_POSE_SCALE);
+    for (int j = 0; j < m; j++) {
+        const float *p = s->node_pose + 2 * (size_t)s->rk[j].node;
+        double dy = p[0] - t[0], dp = p[1] - t[1];
+        s->rk[j].e += k * (dy * dy + dp * dp);
+    }
 }
 
 int evs_selector_next(EvsSelector *self, int *unit, double *cost)
@@ -249,6 +306,8 @@ int evs_selector_next(EvsSelector *self, int *unit, double *cost)
             continue;
         s->rk[m++] = (Ranked){vp[j] + vn[j], ci[j]};
     }
+    if (s->node_pose && m > 1)
+        add_pose_term(s, i, m);
     qsort(s->rk, (size_t)m, sizeof(Ranked), cmp_ranked);
     int r = (int)lround(s->alpha * (m - 1));
     s->chosen[i] = s->rk[r].node;

@@ -64,6 +64,21 @@ typedef struct EvsSelector EvsSelector;
 int evs_selector_new(EvsSelector **out, const EvsGeoGraph *g, const int *cls, int nphones,
                      const int *cand_off, const int *cand, int nclasses, double alpha,
                      EvsSelectCache *cache);
+/* Pose differences, in degrees, that cost the selection weight times the
+ * phone's median E (see evs_selector_set_pose). */
+#define EVS_SYNTH_POSE_SCALE 5.0
+
+/** Prefer candidates near a target head pose: before the first phone,
+ *  every candidate c of phone i gets
+ *      E(c) += weight * median_j E(c_j) * |pose(c) - target_i|^2 / EVS_SYNTH_POSE_SCALE^2
+ *  (median over phone i's candidates, so the weight does not depend on the
+ *  scale of the model's mouth vectors) before the ranking.
+ *  @param node_pose yaw, pitch (degrees) per graph node, borrowed (must
+ *         outlive the selector); NULL or @p weight <= 0: no pose term
+ *  @param target yaw, pitch per phone (copied)
+ *  @return 0, EVS_ERR_INVAL once a phone is chosen, or EVS_ERR_NOMEM. */
+int evs_selector_set_pose(EvsSelector *self, const float *node_pose, const float *target,
+                          double weight);
 /** Choose the next phone's unit. @param unit node out @param cost its E, or NULL
  *  @return the phone's index, or a negative code (EVS_ERR_INVAL once all
  *          are chosen). */
