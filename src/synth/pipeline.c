@@ -836,7 +836,7 @@ static int set_target_pose(const EvsSynth *self, EvsSynthPlan *p, const float *p
 {
     const EvsModel *m = self->m;
     EvsPlanStream *st = p->stream;
-    if (!st || !st->sel || self->p.no_pose)
+    if (!st || !st->sel)
         return 0;
     float *t = malloc(sizeof(float) * 2 * (size_t)p->nphones);
     if (!t)
@@ -853,7 +853,10 @@ static int set_target_pose(const EvsSynth *self, EvsSynthPlan *p, const float *p
             t[2 * i] = fr->yaw, t[2 * i + 1] = fr->pitch;
         }
     }
-    double w = self->p.pose_weight > 0 ? self->p.pose_weight : EVS_SYNTH_POSE_WEIGHT;
+    /* --no-pose keeps the targets for the verbose report, with no term */
+    double w = self->p.no_pose           ? 0.0
+               : self->p.pose_weight > 0 ? self->p.pose_weight
+                                         : EVS_SYNTH_POSE_WEIGHT;
     int rc = evs_selector_set_pose(st->sel, self->node_pose, t, w);
     free(t);
     return rc;
@@ -895,6 +898,13 @@ int evs_synth_plan_advance(EvsSynth *self, EvsSynthPlan *plan, int frame)
         plan_mouth(self, plan, plan->ready, ready);
         plan->ready = ready;
         if (st->next == plan->nphones) {
+            if (st->sel) {
+                double e, dp;
+                evs_selector_stats(st->sel, &e, &dp);
+                evs_verbose("synth: selection: mean join cost %.4g, mean head-pose distance to "
+                            "the target %.2f deg (%d phones)\n",
+                            e, dp, plan->nphones);
+            }
             if (ready != plan->nframes)
                 rc = evs_fail(EVS_ERR_INVAL, "synth", "plan ended at frame %d of %d", ready,
                               plan->nframes);

@@ -113,7 +113,8 @@ struct EvsSelector {
     const float *node_pose; /* yaw, pitch per node (borrowed), or NULL: no pose term */
     float *target;          /* yaw, pitch per phone */
     double pose_w;
-    double *ev; /* the candidates' E, for their median */
+    double *ev;              /* the candidates' E, for their median */
+    double sum_e, sum_dpose; /* of the chosen units: E without the pose term, pose distance */
     EvsSelectCache *cache;
     double *dprev, *dnext, *vp, *vn;
     const double **rows;
@@ -189,7 +190,8 @@ int evs_selector_set_pose(EvsSelector *self, const float *node_pose, const float
     if (self->next > 0)
         return evs_fail(EVS_ERR_INVAL, "synth",
                         "selection: the pose is set before the first phone");
-    if (!node_pose || !target || !(weight > 0)) {
+    /* with weight 0 the poses are still kept, for evs_selector_stats */
+    if (!node_pose || !target || !(weight >= 0)) {
         self->node_pose = NULL;
         return 0;
     }
@@ -205,6 +207,13 @@ int evs_selector_set_pose(EvsSelector *self, const float *node_pose, const float
     memcpy(self->target, target, sizeof(float) * 2 * (size_t)self->nphones);
     self->node_pose = node_pose, self->pose_w = weight;
     return 0;
+}
+
+void evs_selector_stats(const EvsSelector *self, double *mean_e, double *mean_dpose)
+{
+    int n = self->next > 0 ? self->next : 1;
+    *mean_e = self->sum_e / n;
+    *mean_dpose = self->node_pose ? self->sum_dpose / n : NAN;
 }
 
 static int cmp_double(const void *a, const void *b)
@@ -306,10 +315,19 @@ int evs_selector_next(EvsSelector *self, int *unit, double *cost)
             continue;
         s->rk[m++] = (Ranked){vp[j] + vn[j], ci[j]};
     }
-    if (s->node_pose && m > 1)
+    if (s->node_pose && s->pose_w > 0 && m > 1)
         add_pose_term(s, i, m);
     qsort(s->rk, (size_t)m, sizeof(Ranked), cmp_ranked);
     int r = (int)lround(s->alpha * (m - 1));
+    for (int j = 0; j < mi; j++)
+        if (ci[j] == s->rk[r].node) {
+            s->sum_e += vp[j] + vn[j];
+            break;
+        }
+    if (s->node_pose) {
+        const float *p = s->node_pose + 2 * (size_t)s->rk[r].node, *t = s->target + 2 * (size_t)i;
+        s->sum_dpose += hypot(p[0] - t[0], p[1] - t[1]);
+    }
     s->chosen[i] = s->rk[r].node;
     s->next = i + 1;
     *unit = s->rk[r].node;

@@ -74,11 +74,15 @@ int evs_selector_new(EvsSelector **out, const EvsGeoGraph *g, const int *cls, in
  *  (median over phone i's candidates, so the weight does not depend on the
  *  scale of the model's mouth vectors) before the ranking.
  *  @param node_pose yaw, pitch (degrees) per graph node, borrowed (must
- *         outlive the selector); NULL or @p weight <= 0: no pose term
+ *         outlive the selector); NULL: no pose term; @p weight 0: no term
+ *         either, but evs_selector_stats reports the pose distance
  *  @param target yaw, pitch per phone (copied)
  *  @return 0, EVS_ERR_INVAL once a phone is chosen, or EVS_ERR_NOMEM. */
 int evs_selector_set_pose(EvsSelector *self, const float *node_pose, const float *target,
                           double weight);
+/** Of the units chosen so far: their mean E without the pose term, and
+ *  their mean distance to the target pose in degrees (NaN without one). */
+void evs_selector_stats(const EvsSelector *self, double *mean_e, double *mean_dpose);
 /** Choose the next phone's unit. @param unit node out @param cost its E, or NULL
  *  @return the phone's index, or a negative code (EVS_ERR_INVAL once all
  *          are chosen). */
