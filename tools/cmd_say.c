@@ -28,7 +28,7 @@ static int run(int argc, char **argv)
     const char *voice = "en", *out = NULL, *wav = NULL, *format = NULL, *frames = NULL,
                *labels_out = NULL;
     double alpha = EVS_SYNTH_ALPHA_DEFAULT, fps = 0;
-    int still = 0;
+    int still = 0, no_pose = 0;
     EvsOption opts[] = {
         {"voice", 0, EVS_OPT_STRING, &voice, "NAME",
          "espeak-ng voice: es (Castilian), en, en-us, ...", 0, 0, 0},
@@ -44,6 +44,8 @@ static int run(int argc, char **argv)
         {"frames", 0, EVS_OPT_STRING, &frames, "DIR", "with MODEL: also write PNG frames", 0, 0, 0},
         {"labels-out", 0, EVS_OPT_STRING, &labels_out, "FILE",
          "with MODEL: also write the TTS phone labels", 0, 0, 0},
+        {"no-pose", 0, EVS_OPT_FLAG, &no_pose, NULL,
+         "with MODEL: ablation: select units without regard to head pose", 0, 0, 0},
         {"still", 0, EVS_OPT_FLAG, &still, NULL,
          "with MODEL: one still frame with the face pasted, not the model's moving carrier", 0, 0,
          0},
@@ -96,6 +98,7 @@ static int run(int argc, char **argv)
         o.alpha = alpha;
         o.fps = fps;
         o.params.still = still;
+        o.params.no_pose = no_pose;
         if ((rc = evs_app_synth_run(&o)) < 0)
             goto end;
         evs_info("say: %s, voice %s, %d phones, %.3f s, alpha %.2f -> %s\n", pos[0], voice, lab->n,
