@@ -26,6 +26,11 @@ static int run(int argc, char **argv)
          "registration check: largest RMS texture residual off the model (default 0.045; "
          "other people score above it)",
          0, 1, 0},
+        {"pose-weight", 0, EVS_OPT_DOUBLE, &o.pose_weight, "W",
+         "weight of the head-pose term of unit selection in every system (default 0.5)", 0.001,
+         1000, 0},
+        {"no-pose", 0, EVS_OPT_FLAG, &o.no_pose, NULL, "ablation: no head-pose term in any system",
+         0, 0, 0},
         {NULL, 0, 0, NULL, NULL, NULL, 0, 0, 0},
     };
     const EvsCommandSpec spec = {"eval",

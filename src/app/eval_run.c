@@ -1147,6 +1147,7 @@ static int ctx_init(Ctx *x, const EvsModel *m, const EvsEvalOpts *o)
                {&x->eig, &p.eigen_render}};
     for (size_t k = 0; k < sizeof(sys) / sizeof(sys[0]); k++) {
         evs_synth_params_default(&p);
+        p.pose_weight = o->pose_weight, p.no_pose = o->no_pose;
         if (sys[k].flag)
             *sys[k].flag = 1;
         if ((rc = evs_synth_new(sys[k].s, m, &p)) < 0)
