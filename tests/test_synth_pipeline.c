@@ -164,6 +164,73 @@ int main(void)
     }
     evs_synth_free(&s);
 
+    /* ---- head pose: clips 0-2 turned one way (yaw +20), 3-5 the other
+     * (-20); the units follow the target pose, --onto's (per frame) or by
+     * default the upper face's (the walk's frames) */
+    {
+        for (int k = 0; k < m->nframes; k++)
+            m->frames[k].yaw = m->frames[k].clip < 3 ? 20.0f : -20.0f;
+        EvsSynth *s2 = NULL, *s3 = NULL;
+        EvsSynthParams sp;
+        evs_synth_params_default(&sp);
+        EVS_CHECK(evs_synth_new(&s2, m, &sp) == 0);
+        sp.no_pose = 1;
+        EVS_CHECK(evs_synth_new(&s3, m, &sp) == 0);
+        EvsLabels *rl = NULL;
+        evs_labels_new(&rl);
+        double t = 0.3;
+        evs_labels_add(rl, 0, 0.3, "sil", 1);
+        for (int i = 0; i < 40; i++) {
+            double d = 0.06 + 0.1 * fx_urand();
+            evs_labels_add(rl, t, t + d, fx_phones[1 + (int)(fx_urand() * 14)], i + 2);
+            t += d;
+        }
+        evs_labels_add(rl, t, t + 0.3, "sil", 42);
+        int nf = (int)lround((t + 0.3) * 25);
+        float *pose = calloc(2 * (size_t)nf, sizeof(float));
+        double share[3];
+        for (int k = 0; k < 3; k++) {
+            /* k 0: target +20, 1: -20 (both --onto style), 2: no term */
+            EvsSynthPlan *p = NULL;
+            for (int f = 0; f < nf; f++)
+                pose[2 * f] = k == 1 ? -20.0f : 20.0f;
+            EVS_CHECK(evs_synth_plan_stream_new(k == 2 ? s3 : s2, &p, rl, 0, 25, 0) == 0);
+            EVS_CHECK(p && evs_synth_plan_set_target_pose(k == 2 ? s3 : s2, p, pose, nf) == 0);
+            EVS_CHECK(p && evs_synth_plan_advance(k == 2 ? s3 : s2, p, nf - 1) == 0);
+            int plus = 0;
+            for (int i = 0; p && i < p->nphones; i++)
+                plus += m->frames[p->unit[i]].yaw > 0;
+            share[k] = p ? (double)plus / p->nphones : -1;
+            /* once planned, the target can no longer change */
+            EVS_CHECK(p && evs_synth_plan_set_target_pose(s2, p, pose, nf) == EVS_ERR_INVAL);
+            evs_synth_plan_free(&p);
+        }
+        evs_error_clear();
+        fprintf(stderr, "units from the yaw +20 clips: target +20 %.2f, -20 %.2f, no term %.2f\n",
+                share[0], share[1], share[2]);
+        EVS_CHECK_MSG(share[0] >= 0.9, "target +20: %.2f of the units at +20", share[0]);
+        EVS_CHECK_MSG(share[1] <= 0.1, "target -20: %.2f of the units at +20", share[1]);
+        EVS_CHECK_MSG(share[2] > share[1] && share[2] < share[0], "no term: %.2f", share[2]);
+        /* by default the target is the pose of the upper face's frames */
+        EvsSynthPlan *p = NULL;
+        EVS_CHECK(evs_synth_plan_new(s2, &p, rl, 0, 25, 0) == 0);
+        int up = m->mouth == 0 ? 1 : 0, same = 0;
+        for (int i = 0; p && i < p->nphones; i++) {
+            int f = (int)lround(0.5 * (p->start[i] + p->end[i]) * 25);
+            f = f >= p->nframes ? p->nframes - 1 : f;
+            const EvsTrajPoint *q = &p->traj[up][f];
+            float want = m->frames[q->t < 0.5f ? q->a : q->b].yaw;
+            same += (m->frames[p->unit[i]].yaw > 0) == (want > 0);
+        }
+        EVS_CHECK_MSG(p && same >= 0.9 * p->nphones, "%d of %d units on the upper face's side",
+                      same, p ? p->nphones : 0);
+        evs_synth_plan_free(&p);
+        free(pose);
+        evs_labels_free(&rl);
+        evs_synth_free(&s2);
+        evs_synth_free(&s3);
+    }
+
     evs_labels_free(&lab);
     evs_model_free(&m);
     fx_dir_remove();
