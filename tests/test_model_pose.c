@@ -3,9 +3,10 @@
  * turns and nods of known angle (the nose rows moved against the eye rows
  * by the parallax EVS_POSE_DEPTH sin(angle), with the cos(angle)
  * foreshortening for a turn) move the estimate in the right direction by
- * about the right amount; and on real bundled clips evs build stores a yaw
- * that orders a visibly turned head above a frontal one and follows a
- * head that turns back towards the camera over a sentence. */
+ * about the right amount; a single-frame miss is smoothed away; and on
+ * real bundled clips evs build stores a yaw that orders a visibly turned
+ * head above a frontal one and follows a head that turns back towards the
+ * camera over a sentence. */
 #include "check.h"
 #include "evs_media.h"
 #include "evs_model.h"
@@ -156,6 +157,22 @@ int main(void)
     evs_image_free(&w);
     evs_image_free(&mir);
     evs_image_free(&face);
+
+    /* smoothing: a single-frame miss goes, a steady turn and the edges of
+     * a video (and of a gap of lost frames) stay */
+    {
+        EvsFrame fr[8] = {{0}};
+        const float yin[8] = {10, 11, 1, 13, 14, 15, 30, 31};
+        const int idx[8] = {0, 1, 2, 3, 4, 5, 9, 10};
+        for (int k = 0; k < 8; k++)
+            fr[k].clip = 0, fr[k].index = idx[k], fr[k].yaw = yin[k], fr[k].pitch = -yin[k];
+        EvsModel mm = {.nframes = 8, .frames = fr};
+        evs_model_pose_smooth(&mm);
+        const float want[8] = {10, 10, 11, 13, 14, 15, 30, 31};
+        for (int k = 0; k < 8; k++)
+            EVS_CHECK_MSG(fr[k].yaw == want[k] && fr[k].pitch == -want[k],
+                          "frame %d: yaw %g pitch %g, want %g", k, fr[k].yaw, fr[k].pitch, want[k]);
+    }
 
     /* real clips, built as evs build does: in lwir4p the speaker's head is
      * turned, nose to image right (seen in its frames), in swbczn he faces

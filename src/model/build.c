@@ -975,6 +975,7 @@ int evs_model_build_new(EvsModel **out, const char *const *videos, int nvideos,
     double t0 = evs_seconds();
     if ((rc = pass_track(&b)) < 0)
         goto end;
+    evs_model_pose_smooth(m);
     b.seconds_track = evs_seconds() - t0;
     evs__report_arm(&b);
     for (int c = 0; c < b.nclips; c++)

@@ -277,6 +277,11 @@ void evs_model_pose_warn(const EvsModel *self, const char *domain);
  *  @return 0 or a negative code (EVS_ERR_INVAL, EVS_ERR_NOMEM). */
 int evs_pose_estimate(float *yaw, float *pitch, const EvsImage *face, const float box[4],
                       const EvsImage *ref);
+/** Replace every kept frame's yaw and pitch by the median of its own and
+ *  its two neighbours' in the same video (consecutive frame indices): a
+ *  head turns smoothly at video rates, and a single-frame miss of the
+ *  mirror match (a jump to another correlation peak) is removed. */
+void evs_model_pose_smooth(EvsModel *self);
 
 /* ------------------------------------------------------ real samples */
 

@@ -269,3 +269,26 @@ end:
     free(a), free(b);
     return rc;
 }
+
+static float median3(float a, float b, float c)
+{
+    return a > b ? (b > c ? b : a > c ? c : a) : (a > c ? a : b > c ? c : b);
+}
+
+void evs_model_pose_smooth(EvsModel *m)
+{
+    float py = 0, pp = 0; /* frame k-1's values before smoothing */
+    for (int k = 0; k < m->nframes; k++) {
+        EvsFrame *f = &m->frames[k];
+        float y = f->yaw, p = f->pitch;
+        int prev =
+            k > 0 && m->frames[k - 1].clip == f->clip && m->frames[k - 1].index == f->index - 1;
+        int next = k + 1 < m->nframes && m->frames[k + 1].clip == f->clip &&
+                   m->frames[k + 1].index == f->index + 1;
+        if (prev && next) {
+            f->yaw = median3(py, y, m->frames[k + 1].yaw);
+            f->pitch = median3(pp, p, m->frames[k + 1].pitch);
+        }
+        py = y, pp = p;
+    }
+}
