@@ -95,6 +95,69 @@ static void check_morph(void)
     evs_video_free(&rd);
 }
 
+/* The registration step: a real mouth crop and its copy moved by a known
+ * sub-pixel shift (bicubic) are aligned by evs_image_align on a mask
+ * within 0.05 px, and moving the copy back by the map found
+ * (evs_morph_move) brings it nearer the crop. */
+static void check_register(void)
+{
+    const char *clip = evs_test_src("tests/data/grid_s1/video/bbaf2n.mpg");
+    EvsVideoReader *rd = NULL;
+    EvsImage *f = NULL;
+    double pts;
+    if (evs_video_open(&rd, clip, 0) < 0)
+        EVS_SKIP("%s: %s", clip, evs_error_message());
+    for (int k = 0; k <= 40; k++)
+        EVS_CHECK(evs_video_read(rd, &f, &pts, EVS_PIX_RGB24) == 1);
+    const int W = 96, H = 64, X = 132, Y = 170;
+    const double shifts[][2] = {{0.6, -0.4}, {-1.3, 0.7}, {0.25, 1.8}};
+    EvsImage *a = crop(f, X, Y, W, H), *b = NULL, *back = NULL, *ga = NULL, *gb = NULL, *mk = NULL;
+    EvsMorph *mo = NULL;
+    EVS_CHECK(a && evs_morph_new(&mo, W, H) == 0);
+    EVS_CHECK(evs_image_alloc(&b, W, H, EVS_PIX_RGBF) == 0 &&
+              evs_image_alloc(&back, W, H, EVS_PIX_RGBF) == 0 &&
+              evs_image_alloc(&ga, W, H, EVS_PIX_GRAYF) == 0 &&
+              evs_image_alloc(&gb, W, H, EVS_PIX_GRAYF) == 0 &&
+              evs_image_alloc(&mk, W, H, EVS_PIX_GRAY8) == 0);
+    /* an elliptic core, as a region's is */
+    for (int y = 0; mk && y < H; y++)
+        for (int x = 0; x < W; x++) {
+            double u = (x - W / 2.0) / (0.42 * W), v = (y - H / 2.0) / (0.42 * H);
+            EVS_IMG_U8(mk, x, y, 0) = u * u + v * v <= 1 ? 255 : 0;
+        }
+    for (size_t i = 0; mo && b && back && ga && gb && mk && i < sizeof(shifts) / sizeof(shifts[0]);
+         i++) {
+        double dx = shifts[i][0], dy = shifts[i][1];
+        /* b(x) = a(x - d) */
+        const double S[6] = {1, 0, -dx, 0, 1, -dy};
+        EVS_CHECK(evs_morph_move(mo, b, a, S) == 0);
+        EVS_CHECK(evs_image_to_gray(ga, a) == 0 && evs_image_to_gray(gb, b) == 0);
+        /* a(x) ~ b(A x): A is the translation by +d; a shift alone (what
+         * the sample renderer fits) and the full affine map */
+        for (int affine = 0; affine < 2; affine++) {
+            double A[6] = {1, 0, 0, 0, 1, 0};
+            int rc = evs_image_align(A, ga, gb, mk, affine, 30);
+            EVS_CHECK_MSG(rc == 0, "align: %d %s", rc, evs_error_message());
+            EVS_CHECK(evs_morph_move(mo, back, b, A) == 0);
+            double e = rms(back, a, 12), e0 = rms(b, a, 12);
+            fprintf(stderr,
+                    "shift (%.2f, %.2f), %s: found (%.3f, %.3f) (linear part %.4f %.4f %.4f "
+                    "%.4f); RMS to the crop moved back %.4f, unmoved %.4f\n",
+                    dx, dy, affine ? "affine" : "shift", A[2], A[5], A[0], A[1], A[3], A[4], e, e0);
+            EVS_CHECK(fabs(A[2] - dx) < 0.05 && fabs(A[5] - dy) < 0.05);
+            EVS_CHECK(fabs(A[0] - 1) < 0.01 && fabs(A[4] - 1) < 0.01 && fabs(A[1]) < 0.01 &&
+                      fabs(A[3]) < 0.01);
+            /* moved back it is nearer the crop than unmoved (not equal: two
+             * bicubic resamplings soften the noise) */
+            EVS_CHECK(e < 0.5 * e0);
+        }
+    }
+    evs_morph_free(&mo);
+    evs_image_free(&a), evs_image_free(&b), evs_image_free(&back);
+    evs_image_free(&ga), evs_image_free(&gb), evs_image_free(&mk);
+    evs_video_free(&rd);
+}
+
 /* Largest |rendered - stored sample| over the regions and frames that show
  * one real frame (t = 0) of recording @p clip (-1: any); *count of them. */
 static double correction_change(int nclips, int clip, int *count)
@@ -145,6 +208,7 @@ static double correction_change(int nclips, int clip, int *count)
 int main(void)
 {
     check_morph();
+    check_register();
     int n1, n2;
     double one = correction_change(1, -1, &n1);
     /* two recordings: the plan shows the first one's appearance, so frames

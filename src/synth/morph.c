@@ -26,6 +26,7 @@ struct EvsMorph {
     EvsImage *ga, *gb; /* GRAY8 */
     EvsImage *mx, *my; /* remap coordinates */
     EvsImage *wa, *wb; /* warped samples */
+    EvsImage *pa, *pb; /* samples moved by their affine (flow input only) */
     Pair pair[PAIR_SLOTS];
     unsigned clock;
 };
@@ -38,6 +39,7 @@ void evs_morph_free(EvsMorph **self)
     evs_image_free(&m->ga), evs_image_free(&m->gb);
     evs_image_free(&m->mx), evs_image_free(&m->my);
     evs_image_free(&m->wa), evs_image_free(&m->wb);
+    evs_image_free(&m->pa), evs_image_free(&m->pb);
     for (int k = 0; k < PAIR_SLOTS; k++) {
         Pair *p = &m->pair[k];
         evs_image_free(&p->fx01), evs_image_free(&p->fy01);
@@ -62,7 +64,9 @@ int evs_morph_new(EvsMorph **out, int width, int height)
         (rc = evs_image_alloc(&m->mx, width, height, EVS_PIX_GRAYF)) < 0 ||
         (rc = evs_image_alloc(&m->my, width, height, EVS_PIX_GRAYF)) < 0 ||
         (rc = evs_image_alloc(&m->wa, width, height, EVS_PIX_RGBF)) < 0 ||
-        (rc = evs_image_alloc(&m->wb, width, height, EVS_PIX_RGBF)) < 0)
+        (rc = evs_image_alloc(&m->wb, width, height, EVS_PIX_RGBF)) < 0 ||
+        (rc = evs_image_alloc(&m->pa, width, height, EVS_PIX_RGBF)) < 0 ||
+        (rc = evs_image_alloc(&m->pb, width, height, EVS_PIX_RGBF)) < 0)
         goto fail;
     for (int k = 0; k < PAIR_SLOTS; k++) {
         Pair *p = &m->pair[k];
@@ -78,6 +82,40 @@ int evs_morph_new(EvsMorph **out, int width, int height)
 fail:
     evs_morph_free(&m);
     return rc;
+}
+
+static const double IDENTITY[6] = {1, 0, 0, 0, 1, 0};
+
+static int is_identity(const double *A)
+{
+    return !A || memcmp(A, IDENTITY, sizeof(IDENTITY)) == 0;
+}
+
+/* Coordinates A (x, y) into mx, my. */
+static void affine_map(EvsMorph *m, const double *A)
+{
+    for (int y = 0; y < m->h; y++) {
+        float *mx = (float *)EVS_IMG_ROW(m->mx, y), *my = (float *)EVS_IMG_ROW(m->my, y);
+        for (int x = 0; x < m->w; x++) {
+            mx[x] = (float)(A[0] * x + A[1] * y + A[2]);
+            my[x] = (float)(A[3] * x + A[4] * y + A[5]);
+        }
+    }
+}
+
+int evs_morph_move(EvsMorph *self, EvsImage *out, const EvsImage *src, const double A[6])
+{
+    EvsMorph *m = self;
+    if (src->fmt != EVS_PIX_RGBF || out->fmt != EVS_PIX_RGBF || src->width != m->w ||
+        out->width != m->w || src->height != m->h || out->height != m->h)
+        return evs_fail(EVS_ERR_INVAL, "synth", "morph: needs RGBF %dx%d images", m->w, m->h);
+    if (is_identity(A)) {
+        for (int y = 0; y < m->h; y++)
+            memcpy(EVS_IMG_ROW(out, y), EVS_IMG_ROW(src, y), sizeof(float) * 3 * m->w);
+        return 0;
+    }
+    affine_map(m, A);
+    return evs_image_remap(out, src, m->mx, m->my);
 }
 
 /* The flows of pair (ka, kb), computed when not kept (keys < 0: never kept). */
@@ -112,20 +150,30 @@ static int pair_flows(EvsMorph *m, Pair **out, const EvsImage *a, const EvsImage
 int evs_morph(EvsMorph *self, EvsImage *out, const EvsImage *a, const EvsImage *b, float t,
               int64_t ka, int64_t kb)
 {
+    return evs_morph_moved(self, out, a, b, NULL, NULL, t, ka, kb);
+}
+
+int evs_morph_moved(EvsMorph *self, EvsImage *out, const EvsImage *a, const EvsImage *b,
+                    const double Aa[6], const double Ab[6], float t, int64_t ka, int64_t kb)
+{
     EvsMorph *m = self;
     int W = m->w, H = m->h, rc;
     if (a->fmt != EVS_PIX_RGBF || b->fmt != EVS_PIX_RGBF || out->fmt != EVS_PIX_RGBF ||
         a->width != W || b->width != W || out->width != W || a->height != H || b->height != H ||
         out->height != H)
         return evs_fail(EVS_ERR_INVAL, "synth", "morph: needs RGBF %dx%d images", W, H);
-    if (t <= 0 || t >= 1) {
-        const EvsImage *src = t <= 0 ? a : b;
-        for (int y = 0; y < H; y++)
-            memcpy(EVS_IMG_ROW(out, y), EVS_IMG_ROW(src, y), sizeof(float) * 3 * W);
-        return 0;
-    }
+    if (t <= 0 || t >= 1)
+        return evs_morph_move(m, out, t <= 0 ? a : b, t <= 0 ? Aa : Ab);
+    if (is_identity(Aa))
+        Aa = NULL;
+    if (is_identity(Ab))
+        Ab = NULL;
+    /* the flow is between the moved samples; the warps below go back to
+     * the unmoved ones through the affine, so each pixel is resampled once */
     Pair *p;
-    if ((rc = pair_flows(m, &p, a, b, ka, kb)) < 0)
+    if ((Aa && (rc = evs_morph_move(m, m->pa, a, Aa)) < 0) ||
+        (Ab && (rc = evs_morph_move(m, m->pb, b, Ab)) < 0) ||
+        (rc = pair_flows(m, &p, Aa ? m->pa : a, Ab ? m->pb : b, ka, kb)) < 0)
         return rc;
     float c00 = -(1 - t) * t, c01 = t * t;             /* F_t0 */
     float c10 = (1 - t) * (1 - t), c11 = -t * (1 - t); /* F_t1 */
@@ -137,9 +185,14 @@ int evs_morph(EvsMorph *self, EvsImage *out, const EvsImage *a, const EvsImage *
             const float *bx = (const float *)EVS_IMG_ROW(p->fx10, y);
             const float *by = (const float *)EVS_IMG_ROW(p->fy10, y);
             float *mx = (float *)EVS_IMG_ROW(m->mx, y), *my = (float *)EVS_IMG_ROW(m->my, y);
+            const double *A = pass ? Ab : Aa;
             for (int x = 0; x < W; x++) {
-                mx[x] = x + u * ax[x] + v * bx[x];
-                my[x] = y + u * ay[x] + v * by[x];
+                float px = x + u * ax[x] + v * bx[x], py = y + u * ay[x] + v * by[x];
+                if (A)
+                    mx[x] = (float)(A[0] * px + A[1] * py + A[2]),
+                    my[x] = (float)(A[3] * px + A[4] * py + A[5]);
+                else
+                    mx[x] = px, my[x] = py;
             }
         }
         if ((rc = evs_image_remap(pass ? m->wb : m->wa, pass ? b : a, m->mx, m->my)) < 0)

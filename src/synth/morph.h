@@ -32,6 +32,16 @@ int evs_morph_new(EvsMorph **out, int width, int height);
  *  @param a,b,out RGBF images of the morph's size @return 0 or < 0. */
 int evs_morph(EvsMorph *self, EvsImage *out, const EvsImage *a, const EvsImage *b, float t,
               int64_t ka, int64_t kb);
+/** evs_morph of @p a and @p b first moved by the affine maps @p Aa, @p Ab
+ *  (moved a at x = a(Aa (x, y, 1)), Aa = [a0 a1 a2; a3 a4 a5]; NULL is the
+ *  identity): the flow is computed between the moved images and each
+ *  output pixel is resampled once from a or b. The keys must also tell
+ *  the maps apart. @return 0 or a negative code. */
+int evs_morph_moved(EvsMorph *self, EvsImage *out, const EvsImage *a, const EvsImage *b,
+                    const double Aa[6], const double Ab[6], float t, int64_t ka, int64_t kb);
+/** @p src moved by the affine map @p A (out(x) = src(A (x, y, 1)),
+ *  bicubic; NULL or the identity copies). @return 0 or a negative code. */
+int evs_morph_move(EvsMorph *self, EvsImage *out, const EvsImage *src, const double A[6]);
 /** Free; sets *self to NULL. */
 void evs_morph_free(EvsMorph **self);
 

@@ -22,13 +22,24 @@
  * and white balance change slowly across the face, lip and teeth detail
  * does not. */
 #define CORRECTION_SIGMA 0.08
+/* Largest shift (pixels) accepted from the registration of one
+ * recording's mean face onto another's: the trackers of two recordings
+ * put the mouth up to about 5 pixels apart in the face frame (a head
+ * turned a little); more is a failed fit. */
+#define REGISTER_MAX_MOVE 4.0
+/* Core of a region (feathered weight at least this) that the registration
+ * compares: near the support's edge the moved mean would read outside it. */
+#define REGISTER_CORE 0.5
 
 typedef struct RegionState {
     int x0, y0, w, h; /* bounding box (with margin) */
     EvsMorph *morph;
     EvsImage *ca, *cb, *co; /* RGBF crops */
+    EvsImage *gt, *gc, *mk; /* registration: target and recording means (GRAYF), core (GRAY8) */
+    EvsImage *mc, *mw;      /* the recording's mean (RGBF box) and moved */
     float **corr;           /* per clip: 3 npix floats, or NULL (not made or zero) */
-    unsigned char *made;    /* per clip: 0 not made, 1 zero, 2 in corr */
+    double (*geo)[6];       /* per clip: affine map of the box, target -> recording */
+    unsigned char *made;    /* per clip: 0 not made, 1 zero, 2 in corr and geo */
 } RegionState;
 
 struct EvsSampleRenderer {
@@ -42,6 +53,7 @@ struct EvsSampleRenderer {
     unsigned look;
     EvsImage *acc, *wt; /* correction scratch */
     float *d;           /* scratch: rank floats */
+    float *ta, *tc;     /* scratch: the target's and a recording's mean texture */
 };
 
 void evs_sample_renderer_free(EvsSampleRenderer **self)
@@ -53,6 +65,9 @@ void evs_sample_renderer_free(EvsSampleRenderer **self)
         RegionState *q = &s->rs[r];
         evs_morph_free(&q->morph);
         evs_image_free(&q->ca), evs_image_free(&q->cb), evs_image_free(&q->co);
+        evs_image_free(&q->gt), evs_image_free(&q->gc), evs_image_free(&q->mk);
+        evs_image_free(&q->mc), evs_image_free(&q->mw);
+        free(q->geo);
         for (int c = 0; q->corr && c < s->m->nclips; c++)
             free(q->corr[c]);
         free(q->corr);
@@ -65,6 +80,7 @@ void evs_sample_renderer_free(EvsSampleRenderer **self)
     evs_image_free(&s->acc);
     evs_image_free(&s->wt);
     free(s->d);
+    free(s->ta), free(s->tc);
     free(s);
     *self = NULL;
 }
@@ -78,7 +94,7 @@ int evs_sample_renderer_new(EvsSampleRenderer **out, const EvsModel *m, const fl
     if (!s)
         return evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
     s->m = m, s->off = off;
-    int rc = 0, W = m->width, H = m->height, maxrank = 1;
+    int rc = 0, W = m->width, H = m->height, maxrank = 1, maxdim = 1;
     if (!(s->rs = calloc((size_t)m->nregions, sizeof(RegionState)))) {
         rc = evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
         goto end;
@@ -99,14 +115,22 @@ int evs_sample_renderer_new(EvsSampleRenderer **out, const EvsModel *m, const fl
         q->x0 = x0, q->y0 = y0, q->w = x1 - x0 + 1, q->h = y1 - y0 + 1;
         if (R->rank > maxrank)
             maxrank = R->rank;
+        if (R->dim > maxdim)
+            maxdim = R->dim;
         if ((rc = evs_morph_new(&q->morph, q->w, q->h)) < 0 ||
             (rc = evs_image_alloc(&q->ca, q->w, q->h, EVS_PIX_RGBF)) < 0 ||
             (rc = evs_image_alloc(&q->cb, q->w, q->h, EVS_PIX_RGBF)) < 0 ||
-            (rc = evs_image_alloc(&q->co, q->w, q->h, EVS_PIX_RGBF)) < 0)
+            (rc = evs_image_alloc(&q->co, q->w, q->h, EVS_PIX_RGBF)) < 0 ||
+            (rc = evs_image_alloc(&q->gt, q->w, q->h, EVS_PIX_GRAYF)) < 0 ||
+            (rc = evs_image_alloc(&q->gc, q->w, q->h, EVS_PIX_GRAYF)) < 0 ||
+            (rc = evs_image_alloc(&q->mk, q->w, q->h, EVS_PIX_GRAY8)) < 0 ||
+            (rc = evs_image_alloc(&q->mc, q->w, q->h, EVS_PIX_RGBF)) < 0 ||
+            (rc = evs_image_alloc(&q->mw, q->w, q->h, EVS_PIX_RGBF)) < 0)
             goto end;
         q->corr = calloc((size_t)m->nclips + 1, sizeof(float *));
+        q->geo = calloc((size_t)m->nclips + 1, sizeof(*q->geo));
         q->made = calloc((size_t)m->nclips + 1, 1);
-        if (!q->corr || !q->made) {
+        if (!q->corr || !q->geo || !q->made) {
             rc = evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
             goto end;
         }
@@ -120,7 +144,9 @@ int evs_sample_renderer_new(EvsSampleRenderer **out, const EvsModel *m, const fl
         if ((rc = evs_image_alloc(&s->frame[k], W, H, EVS_PIX_RGBF)) < 0)
             goto end;
     }
-    if (!(s->d = malloc(sizeof(float) * (size_t)maxrank * 2 + 4096))) {
+    if (!(s->d = malloc(sizeof(float) * (size_t)maxrank * 2 + 4096)) ||
+        !(s->ta = malloc(sizeof(float) * (size_t)maxdim)) ||
+        !(s->tc = malloc(sizeof(float) * (size_t)maxdim))) {
         rc = evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
         goto end;
     }
@@ -168,24 +194,110 @@ static void crop(EvsImage *dst, const EvsImage *src, const RegionState *q)
                sizeof(float) * 3 * q->w);
 }
 
-/* D_c of region r (see sample.h): NULL when it is exactly zero. */
-static int correction(EvsSampleRenderer *s, const float **out, int r, int c, const float *app)
+static const double IDENTITY[6] = {1, 0, 0, 0, 1, 0};
+
+/* The box's texture of region r into RGBF @p dst from 3 npix floats @p t;
+ * pixels of the box outside the support take a smooth continuation (a
+ * normalised blur) so that a moved image reads plausible values there. */
+static int box_texture(EvsSampleRenderer *s, EvsImage *dst, int r, const float *t)
+{
+    const EvsRegion *R = &s->m->regions[r];
+    const RegionState *q = &s->rs[r];
+    int W = s->m->width, rc;
+    EvsImage *acc = s->acc, *wt = s->wt;
+    memset(acc->data, 0, acc->stride * acc->height);
+    memset(wt->data, 0, wt->stride * wt->height);
+    for (int k = 0; k < R->npix; k++) {
+        int x = R->pix[k] % W, y = R->pix[k] / W;
+        for (int ch = 0; ch < 3; ch++)
+            EVS_IMG_F(acc, x, y, ch) = t[3 * k + ch];
+        EVS_IMG_F(wt, x, y, 0) = 1;
+    }
+    for (int y = 0; y < q->h; y++)
+        for (int x = 0; x < q->w; x++)
+            for (int ch = 0; ch < 3; ch++)
+                EVS_IMG_F(dst, x, y, ch) = EVS_IMG_F(acc, q->x0 + x, q->y0 + y, ch);
+    if ((rc = evs_image_blur(acc, acc, 3.0)) < 0 || (rc = evs_image_blur(wt, wt, 3.0)) < 0)
+        return rc;
+    for (int y = 0; y < q->h; y++)
+        for (int x = 0; x < q->w; x++) {
+            float w = EVS_IMG_F(wt, q->x0 + x, q->y0 + y, 0);
+            if (R->weight[(size_t)(q->y0 + y) * W + q->x0 + x] > 0)
+                continue;
+            for (int ch = 0; ch < 3; ch++)
+                EVS_IMG_F(dst, x, y, ch) =
+                    w > 1e-6f ? EVS_IMG_F(acc, q->x0 + x, q->y0 + y, ch) / w : 0.5f;
+        }
+    return 0;
+}
+
+static void box_gray(EvsImage *g, const EvsImage *rgb)
+{
+    for (int y = 0; y < g->height; y++)
+        for (int x = 0; x < g->width; x++) {
+            const float *p = &EVS_IMG_F(rgb, x, y, 0);
+            EVS_IMG_F(g, x, y, 0) = 0.299f * p[0] + 0.587f * p[1] + 0.114f * p[2];
+        }
+}
+
+/* Registration of recording c's mean face of region r onto the target's
+ * (both rebuilt from the coefficient offsets): a shift fitted on the
+ * region's core into q->geo[c]; the identity when the fit fails or moves
+ * too far. A shift, not an affine map: the mean mouths of two recordings
+ * differ in shape as well (what was said), and an affine fit on them
+ * stretched by 3-5% where a shift is what the trackers disagree on. q->mc
+ * holds the recording's mean, q->gt the target's (gray). */
+static int register_means(EvsSampleRenderer *s, int r, int c)
+{
+    RegionState *q = &s->rs[r];
+    const EvsRegion *R = &s->m->regions[r];
+    int W = s->m->width, rc;
+    double *A = q->geo[c];
+    memcpy(A, IDENTITY, sizeof(IDENTITY));
+    if ((rc = box_texture(s, q->mw, r, s->ta)) < 0)
+        return rc;
+    box_gray(q->gt, q->mw);
+    if ((rc = box_texture(s, q->mc, r, s->tc)) < 0)
+        return rc;
+    box_gray(q->gc, q->mc);
+    for (int y = 0; y < q->h; y++)
+        for (int x = 0; x < q->w; x++)
+            EVS_IMG_U8(q->mk, x, y, 0) =
+                R->weight[(size_t)(q->y0 + y) * W + q->x0 + x] >= REGISTER_CORE ? 255 : 0;
+    double B[6];
+    memcpy(B, IDENTITY, sizeof(B));
+    if ((rc = evs_image_align(B, q->gt, q->gc, q->mk, 0, 30)) < 0)
+        return rc;
+    if (rc > 0)
+        return 0;
+    double move = hypot(B[2], B[5]);
+    if (isfinite(move) && move <= REGISTER_MAX_MOVE)
+        memcpy(A, B, sizeof(B));
+    return 0;
+}
+
+/* Recording c's fix for region r (see sample.h): *geo the affine map that
+ * moves its samples onto the target's registration, *out the low-passed
+ * colour correction D_c left after the move; NULL both when the plan's
+ * appearance is the recording's own. */
+static int correction(EvsSampleRenderer *s, const float **out, const double **geo, int r, int c,
+                      const float *app)
 {
     const EvsModel *m = s->m;
     const EvsRegion *R = &m->regions[r];
     RegionState *q = &s->rs[r];
     int K = R->rank, W = m->width, rc, zero = 1;
-    *out = NULL;
+    *out = NULL, *geo = NULL;
     if (c < 0 || c >= m->nclips)
         return 0;
     if (q->made[c]) {
         *out = q->made[c] == 2 ? q->corr[c] : NULL;
+        *geo = q->made[c] == 2 ? q->geo[c] : NULL;
         return 0;
     }
     const float *o = s->off[r] + (size_t)c * K;
-    float *d = s->d;
     for (int k = 0; k < K; k++)
-        zero &= (d[k] = app[k] - o[k]) == 0.0f;
+        zero &= app[k] == o[k];
     if (zero) {
         q->made[c] = 1;
         return 0;
@@ -193,11 +305,19 @@ static int correction(EvsSampleRenderer *s, const float **out, int r, int c, con
     if (!q->corr[c] && !(q->corr[c] = malloc(sizeof(float) * (size_t)R->dim)))
         return evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
     float *t = q->corr[c];
-    /* U d: the reconstruction of d less the mean */
-    if ((rc = evs_model_reconstruct_region(m, t, r, d)) < 0)
+    /* the two mean faces, m + U app and m + U off_c */
+    if ((rc = evs_model_reconstruct_region(m, s->ta, r, app)) < 0 ||
+        (rc = evs_model_reconstruct_region(m, s->tc, r, o)) < 0 ||
+        (rc = register_means(s, r, c)) < 0)
         return rc;
-    for (int i = 0; i < R->dim; i++)
-        t[i] -= R->mean[i];
+    /* what is left between the target's mean and the moved recording's */
+    if ((rc = evs_morph_move(q->morph, q->mw, q->mc, q->geo[c])) < 0)
+        return rc;
+    for (int k = 0; k < R->npix; k++) {
+        int x = R->pix[k] % W - q->x0, y = R->pix[k] / W - q->y0;
+        for (int ch = 0; ch < 3; ch++)
+            t[3 * k + ch] = s->ta[3 * k + ch] - EVS_IMG_F(q->mw, x, y, ch);
+    }
     /* low-pass over the support alone (normalised convolution), so the
      * correction near the region's edge is not pulled towards zero */
     memset(s->acc->data, 0, s->acc->stride * s->acc->height);
@@ -219,8 +339,22 @@ static int correction(EvsSampleRenderer *s, const float **out, int r, int c, con
             t[3 * k + ch] = w > 1e-6f ? EVS_IMG_F(s->acc, x, y, ch) / w : 0;
     }
     q->made[c] = 2;
-    *out = t;
+    *out = t, *geo = q->geo[c];
     return 0;
+}
+
+static int is_identity(const double *A)
+{
+    return !A || memcmp(A, IDENTITY, sizeof(IDENTITY)) == 0;
+}
+
+static void gather_box(float *tex, const EvsRegion *R, const RegionState *q, const EvsImage *im,
+                       int W)
+{
+    for (int k = 0; k < R->npix; k++) {
+        const float *px = &EVS_IMG_F(im, R->pix[k] % W - q->x0, R->pix[k] / W - q->y0, 0);
+        tex[3 * k] = px[0], tex[3 * k + 1] = px[1], tex[3 * k + 2] = px[2];
+    }
 }
 
 int evs_sample_renderer_region(EvsSampleRenderer *self, float *tex, int r, const EvsTrajPoint *p,
@@ -240,29 +374,36 @@ int evs_sample_renderer_region(EvsSampleRenderer *self, float *tex, int r, const
     RegionState *q = &s->rs[r];
     int W = m->width, rc;
     float t = p->t;
+    if (t <= 0 || p->a == p->b)
+        t = 0;
+    const float *da, *db = NULL;
+    const double *ga, *gb = NULL;
+    if ((rc = correction(s, &da, &ga, r, m->frames[p->a].clip, app)) < 0)
+        return rc;
+    if (t > 0 && (rc = correction(s, &db, &gb, r, m->frames[p->b].clip, app)) < 0)
+        return rc;
     const EvsImage *fa, *fb;
     if ((rc = sample_frame(s, &fa, p->a)) < 0)
         return rc;
-    if (t <= 0 || p->a == p->b) {
+    if (t == 0 && is_identity(ga)) {
         evs_region_gather(R, tex, fa);
-        t = 0;
+    } else if (t == 0) {
+        crop(q->ca, fa, q);
+        if ((rc = evs_morph_move(q->morph, q->co, q->ca, ga)) < 0)
+            return rc;
+        gather_box(tex, R, q, q->co, W);
     } else {
         crop(q->ca, fa, q);
         if ((rc = sample_frame(s, &fb, p->b)) < 0)
             return rc;
         crop(q->cb, fb, q);
-        if ((rc = evs_morph(q->morph, q->co, q->ca, q->cb, t, p->a, p->b)) < 0)
+        /* the moves depend on the plan's appearance: keys of one look */
+        int64_t ka = ((int64_t)s->look << 32) | (uint32_t)p->a;
+        int64_t kb = ((int64_t)s->look << 32) | (uint32_t)p->b;
+        if ((rc = evs_morph_moved(q->morph, q->co, q->ca, q->cb, ga, gb, t, ka, kb)) < 0)
             return rc;
-        for (int k = 0; k < R->npix; k++) {
-            const float *px = &EVS_IMG_F(q->co, R->pix[k] % W - q->x0, R->pix[k] / W - q->y0, 0);
-            tex[3 * k] = px[0], tex[3 * k + 1] = px[1], tex[3 * k + 2] = px[2];
-        }
+        gather_box(tex, R, q, q->co, W);
     }
-    const float *da, *db = NULL;
-    if ((rc = correction(s, &da, r, m->frames[p->a].clip, app)) < 0)
-        return rc;
-    if (t > 0 && (rc = correction(s, &db, r, m->frames[p->b].clip, app)) < 0)
-        return rc;
     if (da)
         for (int i = 0; i < R->dim; i++)
             tex[i] += (1 - t) * da[i];

@@ -117,9 +117,18 @@ int evs_image_to_gray(EvsImage *dst, const EvsImage *src);
  *  @return 0 or EVS_ERR_INVAL. */
 int evs_image_flow(EvsImage *fx, EvsImage *fy, const EvsImage *a, const EvsImage *b);
 /** dst(x) = src(mapx(x), mapy(x)) (absolute source coordinates, GRAYF maps
- *  of dst's size; bilinear, replicated border); src and dst of one format.
+ *  of dst's size; bicubic, replicated border); src and dst of one format.
  *  @return 0 or EVS_ERR_INVAL. */
 int evs_image_remap(EvsImage *dst, const EvsImage *src, const EvsImage *mapx, const EvsImage *mapy);
+/** Affine alignment of @p img to @p tmpl (Gauss-Newton, with a gain and a
+ *  bias for a change of lighting; GRAYF images of one size): on return
+ *  tmpl(x) ~ g img(A x) + b with A = [m0 m1 m2; m3 m4 m5], starting from
+ *  the A given. @p mask (GRAY8, may be NULL) selects the pixels that count.
+ *  @p affine 0 fits the translation alone (the linear part is kept).
+ *  @p iters bounds the iterations. @return 0, 1 when the fit broke down (m
+ *  unchanged), or EVS_ERR_INVAL. */
+int evs_image_align(double m[6], const EvsImage *tmpl, const EvsImage *img, const EvsImage *mask,
+                    int affine, int iters);
 /** Gradient-domain (Poisson) paste, OpenCV's seamlessClone: where the GRAY8
  *  @p mask is set, @p dst takes the gradients of @p src (RGB24, dst's size)
  *  with its own colours on the mask's edge. The mask must stay a pixel

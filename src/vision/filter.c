@@ -45,6 +45,12 @@ int evs_image_remap(EvsImage *dst, const EvsImage *src, const EvsImage *mapx, co
     return evs__cv_remap(dst, src, mapx, mapy);
 }
 
+int evs_image_align(double m[6], const EvsImage *tmpl, const EvsImage *img, const EvsImage *mask,
+                    int affine, int iters)
+{
+    return evs__cv_align(m, tmpl, img, mask, affine, iters);
+}
+
 int evs_image_seamless(EvsImage *dst, const EvsImage *src, const EvsImage *mask)
 {
     return evs__cv_seamless(dst, src, mask);

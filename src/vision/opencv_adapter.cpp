@@ -11,7 +11,9 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <map>
 #include <memory>
@@ -250,7 +252,86 @@ extern "C" int evs__cv_remap(EvsImage *dst, const EvsImage *src, const EvsImage 
         return evs_fail(EVS_ERR_INVAL, "vision", "remap: bad maps or destination");
     return guarded("remap", [&]() -> int {
         cv::Mat d = wrap(dst);
-        cv::remap(wrap(src), d, wrap(mapx), wrap(mapy), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+        // bicubic: a flow warp moves lip edges by fractions of a pixel,
+        // where a bilinear tap averages two pixels and softens the edge
+        cv::remap(wrap(src), d, wrap(mapx), wrap(mapy), cv::INTER_CUBIC, cv::BORDER_REPLICATE);
+        return 0;
+    });
+}
+
+// Gauss-Newton alignment (Lucas-Kanade, forward compositional, with a gain
+// and a bias so that a change of lighting is not read as motion). OpenCV
+// 4.6's findTransformECC missed 0.6 px shifts of a masked smooth texture
+// by 0.2-0.4 px; this finds them within 0.03 px.
+extern "C" int evs__cv_align(double m[6], const EvsImage *tmpl, const EvsImage *img,
+                             const EvsImage *mask, int affine, int iters)
+{
+    if (tmpl->fmt != EVS_PIX_GRAYF || img->fmt != EVS_PIX_GRAYF || img->width != tmpl->width ||
+        img->height != tmpl->height ||
+        (mask && (mask->fmt != EVS_PIX_GRAY8 || mask->width != tmpl->width ||
+                  mask->height != tmpl->height)))
+        return evs_fail(EVS_ERR_INVAL, "vision", "align: needs two GRAYF images and a GRAY8 mask");
+    return guarded("align", [&]() -> int {
+        const int W = tmpl->width, H = tmpl->height;
+        // the linear part is solved about the centre, where it is least
+        // tied to the translation
+        const double cx = (W - 1) / 2.0, cy = (H - 1) / 2.0;
+        cv::Mat T = wrap(tmpl), I = wrap(img), mx(H, W, CV_32F), my(H, W, CV_32F), Iw, gx, gy;
+        double A[6], gain = 1, bias = 0;
+        std::memcpy(A, m, sizeof(A));
+        cv::setNumThreads(0);
+        for (int it = 0; it < iters; it++) {
+            for (int y = 0; y < H; y++)
+                for (int x = 0; x < W; x++) {
+                    mx.at<float>(y, x) = (float)(A[0] * x + A[1] * y + A[2]);
+                    my.at<float>(y, x) = (float)(A[3] * x + A[4] * y + A[5]);
+                }
+            cv::remap(I, Iw, mx, my, cv::INTER_CUBIC, cv::BORDER_REPLICATE);
+            cv::Scharr(Iw, gx, CV_32F, 1, 0, 1.0 / 32);
+            cv::Scharr(Iw, gy, CV_32F, 0, 1, 1.0 / 32);
+            cv::Matx<double, 8, 8> N = cv::Matx<double, 8, 8>::zeros();
+            cv::Matx<double, 8, 1> r = cv::Matx<double, 8, 1>::zeros(), d;
+            long n = 0;
+            for (int y = 1; y < H - 1; y++)
+                for (int x = 1; x < W - 1; x++) {
+                    if (mask && !EVS_IMG_U8(mask, x, y, 0))
+                        continue;
+                    double u = x - cx, v = y - cy, iw = Iw.at<float>(y, x);
+                    double ix = gain * gx.at<float>(y, x), iy = gain * gy.at<float>(y, x);
+                    const double j[8] = {ix * u, ix * v, ix, iy * u, iy * v, iy, iw, 1};
+                    double e = T.at<float>(y, x) - (gain * iw + bias);
+                    for (int a = 0; a < 8; a++) {
+                        r(a) += j[a] * e;
+                        for (int b = 0; b < 8; b++)
+                            N(a, b) += j[a] * j[b];
+                    }
+                    n++;
+                }
+            if (!affine) // translation only: the linear part is held
+                for (int a : {0, 1, 3, 4}) {
+                    for (int b = 0; b < 8; b++)
+                        N(a, b) = N(b, a) = 0;
+                    N(a, a) = 1, r(a) = 0;
+                }
+            if (n < 16 || !cv::solve(N, r, d, cv::DECOMP_CHOLESKY))
+                return 1;
+            // the step is in the template's frame: A := A (I + dA)
+            const double L[6] = {1 + d(0), d(1),     d(2) - d(0) * cx - d(1) * cy,
+                                 d(3),     1 + d(4), d(5) - d(3) * cx - d(4) * cy};
+            const double C[6] = {
+                A[0] * L[0] + A[1] * L[3],        A[0] * L[1] + A[1] * L[4],
+                A[0] * L[2] + A[1] * L[5] + A[2], A[3] * L[0] + A[4] * L[3],
+                A[3] * L[1] + A[4] * L[4],        A[3] * L[2] + A[4] * L[5] + A[5]};
+            std::memcpy(A, C, sizeof(A));
+            gain += d(6), bias += d(7);
+            for (double a : A)
+                if (!std::isfinite(a))
+                    return 1;
+            if (std::fabs(d(2)) < 1e-3 && std::fabs(d(5)) < 1e-3 && std::fabs(d(0)) < 1e-5 &&
+                std::fabs(d(4)) < 1e-5)
+                break;
+        }
+        std::memcpy(m, A, sizeof(A));
         return 0;
     });
 }

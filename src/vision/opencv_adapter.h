@@ -30,8 +30,13 @@ int evs__cv_to_gray(EvsImage *dst, const EvsImage *src);
 
 /* Dense optical flow a -> b (DIS): b(x + f(x)) ~ a(x); fx, fy GRAYF. */
 int evs__cv_flow(EvsImage *fx, EvsImage *fy, const EvsImage *a, const EvsImage *b);
-/* dst(x) = src(mapx(x), mapy(x)), bilinear, replicated border. */
+/* dst(x) = src(mapx(x), mapy(x)), bicubic, replicated border. */
 int evs__cv_remap(EvsImage *dst, const EvsImage *src, const EvsImage *mapx, const EvsImage *mapy);
+/* Affine alignment (Gauss-Newton with gain and bias): tmpl(x) ~ img(A x),
+ * A row-major in m (start and result; affine 0: its translation alone); 1
+ * when the fit broke down. GRAYF images, GRAY8 mask or NULL. */
+int evs__cv_align(double m[6], const EvsImage *tmpl, const EvsImage *img, const EvsImage *mask,
+                  int affine, int iters);
 /* Poisson (gradient-domain) paste of src into dst where mask (GRAY8, the
  * mask must not touch the border) is set, in place. */
 int evs__cv_seamless(EvsImage *dst, const EvsImage *src, const EvsImage *mask);

@@ -3,12 +3,12 @@
  * commands that never warp, filter or detect do not load OpenCV. */
 #include "opencv_adapter.h"
 
-enum { DETECT, WARP, BLUR, PYR, RESIZE, SCHARR, GRAY, FLOW, REMAP, SEAMLESS, NFN };
+enum { DETECT, WARP, BLUR, PYR, RESIZE, SCHARR, GRAY, FLOW, REMAP, SEAMLESS, ALIGN, NFN };
 
 static const char *const names[NFN] = {
     "evs__cv_detect_faces", "evs__cv_warp_affine", "evs__cv_blur",    "evs__cv_pyr_down",
     "evs__cv_resize",       "evs__cv_scharr",      "evs__cv_to_gray", "evs__cv_flow",
-    "evs__cv_remap",        "evs__cv_seamless"};
+    "evs__cv_remap",        "evs__cv_seamless",    "evs__cv_align"};
 static void *fn[NFN];
 static EvsModule mod = {"evs_opencv.so", "OpenCV adapter", "vision", names, fn, NFN, 0, ""};
 
@@ -23,6 +23,7 @@ typedef int (*UnaryFn)(EvsImage *, const EvsImage *);
 typedef int (*ScharrFn)(EvsImage *, EvsImage *, const EvsImage *);
 typedef int (*FlowFn)(EvsImage *, EvsImage *, const EvsImage *, const EvsImage *);
 typedef int (*RemapFn)(EvsImage *, const EvsImage *, const EvsImage *, const EvsImage *);
+typedef int (*AlignFn)(double[6], const EvsImage *, const EvsImage *, const EvsImage *, int, int);
 typedef int (*SeamlessFn)(EvsImage *, const EvsImage *, const EvsImage *);
 
 int evs__cv_detect_faces(EvsRect *faces, int max, const EvsImage *gray, const char *path,
@@ -84,4 +85,11 @@ int evs__cv_seamless(EvsImage *dst, const EvsImage *src, const EvsImage *mask)
 {
     int rc = evs__module_load(&mod);
     return rc < 0 ? rc : ((SeamlessFn)fn[SEAMLESS])(dst, src, mask);
+}
+
+int evs__cv_align(double m[6], const EvsImage *tmpl, const EvsImage *img, const EvsImage *mask,
+                  int affine, int iters)
+{
+    int rc = evs__module_load(&mod);
+    return rc < 0 ? rc : ((AlignFn)fn[ALIGN])(m, tmpl, img, mask, affine, iters);
 }
