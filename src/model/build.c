@@ -495,6 +495,11 @@ static int take_bases(EvsBuilder *b)
     return 0;
 }
 
+/* The real samples' H.264 quality: CRF 14 cost 0.013 of the lip sharpness
+ * of synthesised mouths against lossless samples (docs/EVALUATION.md);
+ * CRF 6 is 2.2 times the size (9.0 kB per 169 x 183 frame) and keeps it. */
+#define SAMPLE_CRF 6
+
 /* The real samples' codec: H.264 all-intra; EVS_SAMPLE_CODEC=ffv1 stores
  * them losslessly instead (for measurements; docs/MODEL_FORMAT.md). */
 static int sample_codec(void)
@@ -518,7 +523,7 @@ static int pass_project(EvsBuilder *b)
     int maxrank = 1;
     EvsSampleWriter *sw = NULL, *cw = NULL;
     m->ncarrier = 0;
-    if ((rc = evs_sample_writer_new(&sw, sample_codec(), m->width, m->height, 0)) < 0 ||
+    if ((rc = evs_sample_writer_new(&sw, sample_codec(), m->width, m->height, SAMPLE_CRF)) < 0 ||
         !(m->carrier_frame = malloc(sizeof(int) * EVS_MODEL_CARRIER_MAX))) {
         rc = rc < 0 ? rc : evs_fail(EVS_ERR_NOMEM, "build", "out of memory");
         goto end;

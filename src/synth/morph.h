@@ -14,11 +14,11 @@
 #include "evs_vision.h"
 
 /* Blend weight of b at time t: 1/2 + slope (t - 1/2), clamped to [0, 1], so
- * for t below 0.3 or above 0.7 one warped sample is shown alone. On 20
- * held-out GRID s1 clips the equal blend (slope 1) kept 0.86-0.89 of the
- * real lip sharpness at alpha 0-0.5 (docs/EVALUATION.md). */
-#define EVS_MORPH_BLEND_SLOPE 2.5f
-
+ * for t below 0.44 or above 0.56 one warped sample is shown alone. On 10
+ * held-out GRID s1 clips at alpha 0.1, slope 8 kept 0.942 of the real lip
+ * sharpness where 2.5 kept 0.932, for 0.002 of mouth SSIM
+ * (docs/EVALUATION.md). */
+#define EVS_MORPH_BLEND_SLOPE 8.0f
 typedef struct EvsMorph EvsMorph;
 
 /** @param width,height the size of every image given to evs_morph.

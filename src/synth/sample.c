@@ -18,15 +18,18 @@
 #define FRAME_SLOTS 128
 /* Room around a region's support for the flow to see the lip edges. */
 #define BOX_MARGIN 6
-/* Smoothing of the appearance correction, in face-box widths: lighting
- * and white balance change slowly across the face, lip and teeth detail
- * does not. */
-#define CORRECTION_SIGMA 0.08
+/* Smoothing of the appearance correction, in face-box widths (2.8 px on
+ * GRID): lighting and white balance change slowly across the face, lip and
+ * teeth detail does not. Once the mean faces are registered their
+ * difference holds little structure, and 0.02 kept 0.965 of the real lip
+ * sharpness where 0.08 blurred the correction of the skin around the lips
+ * (docs/EVALUATION.md). */
+#define CORRECTION_SIGMA 0.02
 /* Largest shift (pixels) accepted from the registration of one
- * recording's mean face onto another's: the trackers of two recordings
- * put the mouth up to about 5 pixels apart in the face frame (a head
- * turned a little); more is a failed fit. */
-#define REGISTER_MAX_MOVE 4.0
+ * recording's mean face onto another's: the trackers of GRID s1
+ * recordings put the mouth up to about 8 pixels apart in the 141-pixel
+ * face box (a head turned a little); more is taken for a failed fit. */
+#define REGISTER_MAX_MOVE 12.0
 /* Core of a region (feathered weight at least this) that the registration
  * compares: near the support's edge the moved mean would read outside it. */
 #define REGISTER_CORE 0.5
@@ -276,8 +279,8 @@ static int register_means(EvsSampleRenderer *s, int r, int c)
     return 0;
 }
 
-/* Recording c's fix for region r (see sample.h): *geo the affine map that
- * moves its samples onto the target's registration, *out the low-passed
+/* Recording c's fix for region r (see sample.h): *geo the map (a shift)
+ * that moves its samples onto the target's registration, *out the low-passed
  * colour correction D_c left after the move; NULL both when the plan's
  * appearance is the recording's own. */
 static int correction(EvsSampleRenderer *s, const float **out, const double **geo, int r, int c,

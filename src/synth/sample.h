@@ -1,8 +1,7 @@
 /* Drawing regions from the model's real samples: a trajectory point
  * (a, b, t) is the morph of real frames a and b (morph.h), with the
  * per-recording registration and appearance correction applied in pixel
- * space. Private to
- * the synth family.
+ * space. Private to the synth family.
  *
  *   EvsSampleRenderer *sr = NULL;
  *   evs_sample_renderer_new(&sr, model, off);
@@ -28,11 +27,11 @@ int evs_sample_renderer_new(EvsSampleRenderer **out, const EvsModel *model,
  *  D_c = smooth(M_app - M_c o G_c) of each frame's recording c (weights
  *  1 - t and t). M_app = m + U app and M_c = m + U off_c are the target's
  *  and the recording's mean faces rebuilt from the coefficient offsets;
- *  G_c is the affine map that registers M_c onto M_app (on the region's
- *  core, the lips left out), so a sample sits where the target's face
- *  does, and D_c is the low frequencies of the change of lighting left
- *  after the move. Both are exactly the identity and zero where app
- *  equals the recording's offset, so a model of one recording shows its
+ *  G_c is the shift that registers M_c onto M_app (fitted on the
+ *  region's core), so a sample sits where the target's face does, and
+ *  D_c is the low frequencies of the change of lighting left after the
+ *  move. Both are exactly the identity and zero where app equals the
+ *  recording's offset, so a model of one recording shows its
  *  samples unchanged. @p look identifies @p app (a new value drops the
  *  maps and corrections kept for the old one).
  *  @param tex 3 npix floats out, the layout of evs_model_reconstruct_region
