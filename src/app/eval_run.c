@@ -108,27 +108,107 @@ static int find_labels(const char *spec, const char *video, const char *name, ch
 
 /* ------------------------------------------------------- registration */
 
+/* Registered frames kept in memory per clip: every frame of a GRID
+ * sentence (75 at 169x183 take 28 MB), about 10 s at that size. */
+#define CACHE_BYTES (96u << 20)
+
+/* A held-out clip. Its first registered frames (up to CACHE_BYTES) are kept
+ * once warped; the later ones are decoded again and warped on each pass
+ * over them (clip_frame), so memory does not grow with the clip's length. */
 typedef struct Clip {
-    int n;            /* frames decoded */
-    EvsImage **canon; /* registered RGBF canonical frames (NULL when lost) */
+    int n; /* frames decoded */
     double dur;
     EvsLabels *phones;
+    const char *path;
+    int width, height;   /* the model's canonical frame */
+    EvsWarp *warp;       /* n frame -> canonical warps (NULL: not registered) */
+    unsigned char *lost; /* n flags: frames the tracker lost */
+    int ncache;
+    EvsImage **cache; /* the first ncache registered frames, once warped */
+    /* the stream: the reader, and the last two warped frames past the
+     * cache in slots f & 1 */
+    EvsVideoReader *rd;
+    int at; /* index of the frame decoded last */
+    int key[2];
+    EvsImage *slot[2];
 } Clip;
 
-/* canon stays NULL for a clip that could not be registered. */
+static void clip_stream_close(Clip *c)
+{
+    evs_video_free(&c->rd);
+    for (int k = 0; k < 2; k++)
+        evs_image_free(&c->slot[k]), c->key[k] = -1;
+}
+
+/* What is left of a scored clip: its labels (other clips' lip-sync). */
 static void clip_drop_frames(Clip *c)
 {
-    for (int i = 0; c->canon && i < c->n; i++)
-        evs_image_free(&c->canon[i]);
+    clip_stream_close(c);
+    for (int i = 0; c->cache && i < c->ncache; i++)
+        evs_image_free(&c->cache[i]);
+    free(c->cache), free(c->warp), free(c->lost);
+    c->cache = NULL, c->warp = NULL, c->lost = NULL, c->ncache = 0;
 }
 
 static void clip_clear(Clip *c)
 {
-    for (int i = 0; c->canon && i < c->n; i++)
-        evs_image_free(&c->canon[i]);
-    free(c->canon);
+    clip_drop_frames(c);
     evs_labels_free(&c->phones);
     memset(c, 0, sizeof(*c));
+}
+
+/* Registered frame @p f of a clip into *out (NULL when the tracker lost
+ * it). Past the cache, valid until a frame two or more later is asked
+ * for: passes go in increasing order, and f - 1 stays at hand. An earlier
+ * frame past the cache reopens the clip. */
+static int clip_frame(Clip *c, int f, const EvsImage **out)
+{
+    int rc;
+    *out = NULL;
+    if (f < 0 || f >= c->n || !c->warp)
+        return evs_fail(EVS_ERR_RANGE, "eval", "%s: no frame %d", c->path, f);
+    if (c->lost[f])
+        return 0;
+    EvsImage **hit = f < c->ncache ? &c->cache[f] : c->key[f & 1] == f ? &c->slot[f & 1] : NULL;
+    if (hit && *hit) {
+        *out = *hit;
+        return 0;
+    }
+    if (!c->rd || f <= c->at) {
+        clip_stream_close(c);
+        if ((rc = evs_video_open(&c->rd, c->path, 0)) < 0)
+            return rc;
+        c->at = -1;
+    }
+    while (c->at < f) {
+        EvsImage *im = NULL, **dst;
+        double pts;
+        if ((rc = evs_video_read(c->rd, &im, &pts, EVS_PIX_RGB24)) < 0)
+            return rc;
+        if (rc == 0)
+            return evs_fail(EVS_ERR_FORMAT, "eval", "%s: %d frames on a second reading, %d before",
+                            c->path, c->at + 1, c->n);
+        int i = ++c->at;
+        if (c->lost[i])
+            continue;
+        if (i < c->ncache) {
+            if (c->cache[i])
+                continue;
+            dst = &c->cache[i];
+        } else if (i >= f - 1) {
+            dst = &c->slot[i & 1];
+            c->key[i & 1] = -1;
+        } else
+            continue;
+        if (!*dst && (rc = evs_image_alloc(dst, c->width, c->height, EVS_PIX_RGBF)) < 0)
+            return rc;
+        if ((rc = evs_warp_image(*dst, im, &c->warp[i])) < 0)
+            return rc;
+        if (i >= c->ncache)
+            c->key[i & 1] = i;
+    }
+    *out = f < c->ncache ? c->cache[f] : c->slot[f & 1];
+    return 0;
 }
 
 /* Off-basis energy and centred energy of a texture in region r. */
@@ -250,28 +330,71 @@ static double refine(const EvsModel *m, EvsImage **f, const EvsWarp *w, int nf, 
     return e;
 }
 
-/* Decode, track, refine and warp every frame of @p path. Sets
- * c->canon[i] (NULL when lost); a clip that cannot be registered returns 0
- * with @p reason filled and nothing kept. */
+/* Frames kept for the refinement: every REFINE_EVERY-th tracked frame, at
+ * most REFINE_MAX of them (the similarity is one per clip). */
+#define REFINE_EVERY 15
+#define REFINE_MAX 64
+
+/* Decode and track @p path frame by frame, then refine the clip's
+ * similarity on a few kept frames. Sets c->warp and c->lost; a clip that
+ * cannot be registered returns 0 with @p reason filled and no warps. */
 static int register_clip(const EvsModel *m, const char *path, const EvsEvalOpts *o, Clip *c,
                          EvsEvalClip *ec)
 {
-    int rc = 0, cap = 0;
+    int rc = 0, cap = 0, lcap = 0, first = -1, tried = 0, ns = 0, nlost = 0;
     EvsVideoReader *rd = NULL;
-    EvsImage *f = NULL, **frames = NULL;
+    EvsImage *f = NULL, *sf[REFINE_MAX] = {NULL};
     EvsTracker *t = NULL;
-    EvsWarp *warps = NULL;
-    int *lost = NULL;
+    EvsWarp *warps = NULL, sw[REFINE_MAX];
+    unsigned char *lost = NULL;
     Scratch s = {0};
     double pts;
+    EvsRect face;
+    c->path = path, c->width = m->width, c->height = m->height, c->at = -1;
+    c->key[0] = c->key[1] = -1;
+    /* the model's canonical frame, placed on this clip's detection below */
+    EvsFaceGeom g = {
+        m->width, m->height, {m->face_box[0], m->face_box[1], m->face_box[2], m->face_box[3]}};
     if ((rc = evs_video_open(&rd, path, 0)) < 0)
         goto end;
     while ((rc = evs_video_read(rd, &f, &pts, EVS_PIX_RGB24)) > 0) {
-        if ((rc = EVS_ARRAY_GROW(frames, cap, c->n + 1)) < 0)
+        int i = c->n;
+        if ((rc = EVS_ARRAY_GROW(warps, cap, i + 1)) < 0 ||
+            (rc = EVS_ARRAY_GROW(lost, lcap, i + 1)) < 0)
             goto end;
-        if ((rc = evs_image_copy(&frames[c->n], f)) < 0)
-            goto end;
+        lost[i] = 1, warps[i] = evs_warp_identity();
         c->n++;
+        if (i == 0 && (f->width != m->src_width || f->height != m->src_height))
+            evs_verbose("eval: %s is %dx%d, the model's corpus %dx%d\n", path, f->width, f->height,
+                        m->src_width, m->src_height);
+        /* Every frame of the first DETECT_TRIES, then every 10th: real
+         * clips can open with a broken GOP of grey frames. */
+        if (first < 0 && (i < DETECT_TRIES || i % 10 == 0)) {
+            tried++;
+            rc = evs_face_detect(&face, f);
+            if (rc == EVS_ERR_NOFACE) {
+                evs_error_clear(), rc = 0;
+                continue;
+            }
+            if (rc < 0)
+                goto end;
+            first = i;
+            double sc = face.w / m->face_box[2];
+            EvsWarp w0 = {sc, 0, face.x - sc * m->face_box[0], face.y - sc * m->face_box[1]};
+            if ((rc = evs_tracker_new(&t, NULL)) < 0 || (rc = evs_tracker_init(t, f, &w0, &g)) < 0)
+                goto end;
+        }
+        if (first < 0)
+            continue;
+        EvsTrackResult tr;
+        if ((rc = evs_tracker_step(t, &tr, f)) < 0)
+            goto end;
+        warps[i] = tr.warp, lost[i] = tr.lost != 0;
+        if (i % REFINE_EVERY == 0 && ns < REFINE_MAX && !lost[i]) {
+            if ((rc = evs_image_copy(&sf[ns], f)) < 0)
+                goto end;
+            sw[ns++] = warps[i];
+        }
     }
     if (rc < 0)
         goto end;
@@ -281,54 +404,10 @@ static int register_clip(const EvsModel *m, const char *path, const EvsEvalOpts 
         snprintf(ec->reason, sizeof(ec->reason), "fewer than 2 video frames");
         goto end;
     }
-    if (frames[0]->width != m->src_width || frames[0]->height != m->src_height)
-        evs_verbose("eval: %s is %dx%d, the model's corpus %dx%d\n", path, frames[0]->width,
-                    frames[0]->height, m->src_width, m->src_height);
-    EvsRect face;
-    int first = -1;
-    /* Every frame of the first DETECT_TRIES, then every 10th: real clips
-     * can open with a broken GOP of grey frames. */
-    int tried = 0;
-    for (int i = 0; i < c->n && first < 0; i++) {
-        if (i >= DETECT_TRIES && i % 10)
-            continue;
-        tried++;
-        rc = evs_face_detect(&face, frames[i]);
-        if (rc == 0)
-            first = i;
-        else if (rc == EVS_ERR_NOFACE)
-            evs_error_clear(), rc = 0;
-        else
-            goto end;
-    }
     if (first < 0) {
         snprintf(ec->reason, sizeof(ec->reason), "no face in any of %d frames searched", tried);
         goto end;
     }
-    /* the model's canonical frame placed on this clip's detection */
-    EvsFaceGeom g = {
-        m->width, m->height, {m->face_box[0], m->face_box[1], m->face_box[2], m->face_box[3]}};
-    double sc = face.w / m->face_box[2];
-    EvsWarp w0 = {sc, 0, face.x - sc * m->face_box[0], face.y - sc * m->face_box[1]};
-    if ((rc = evs_tracker_new(&t, NULL)) < 0 ||
-        (rc = evs_tracker_init(t, frames[first], &w0, &g)) < 0)
-        goto end;
-    warps = calloc((size_t)c->n, sizeof(*warps));
-    lost = calloc((size_t)c->n, sizeof(*lost));
-    c->canon = calloc((size_t)c->n, sizeof(*c->canon));
-    if (!warps || !lost || !c->canon) {
-        rc = evs_fail(EVS_ERR_NOMEM, "eval", "out of memory");
-        goto end;
-    }
-    for (int i = 0; i < first; i++)
-        lost[i] = 1;
-    for (int i = first; i < c->n; i++) {
-        EvsTrackResult tr;
-        if ((rc = evs_tracker_step(t, &tr, frames[i])) < 0)
-            goto end;
-        warps[i] = tr.warp, lost[i] = tr.lost;
-    }
-    int nlost = 0;
     for (int i = 0; i < c->n; i++)
         nlost += lost[i];
     ec->lost = nlost;
@@ -336,7 +415,6 @@ static int register_clip(const EvsModel *m, const char *path, const EvsEvalOpts 
         snprintf(ec->reason, sizeof(ec->reason), "tracking lost on %d of %d frames", nlost, c->n);
         goto end;
     }
-    /* refinement on every 15th kept frame: the similarity is one per clip */
     int maxdim = 0;
     for (int r = 0; r < m->nregions; r++)
         if (m->regions[r].dim > maxdim)
@@ -344,12 +422,6 @@ static int register_clip(const EvsModel *m, const char *path, const EvsEvalOpts 
     s.tex = malloc(sizeof(float) * (size_t)maxdim);
     s.rec = malloc(sizeof(float) * (size_t)maxdim);
     s.c = malloc(sizeof(float) * 512);
-    EvsImage *sf[64];
-    EvsWarp sw[64];
-    int ns = 0;
-    for (int i = 0; i < c->n && ns < 64; i += 15)
-        if (!lost[i])
-            sf[ns] = frames[i], sw[ns] = warps[i], ns++;
     if (!s.tex || !s.rec || !s.c ||
         (rc = evs_image_alloc(&s.canon, m->width, m->height, EVS_PIX_RGBF)) < 0) {
         rc = rc < 0 ? rc : evs_fail(EVS_ERR_NOMEM, "eval", "out of memory");
@@ -371,29 +443,25 @@ static int register_clip(const EvsModel *m, const char *path, const EvsEvalOpts 
                  ec->abs_residual, o->max_residual, 100 * ec->unexplained);
         goto end;
     }
-    for (int i = 0; i < c->n; i++) {
-        if (lost[i])
-            continue;
-        EvsWarp wi = evs_warp_compose(&warps[i], &delta);
-        if ((rc = evs_image_alloc(&c->canon[i], m->width, m->height, EVS_PIX_RGBF)) < 0 ||
-            (rc = evs_warp_image(c->canon[i], frames[i], &wi)) < 0)
-            goto end;
+    for (int i = 0; i < c->n; i++)
+        if (!lost[i])
+            warps[i] = evs_warp_compose(&warps[i], &delta);
+    c->ncache = (int)(CACHE_BYTES / (sizeof(float) * 3 * (size_t)m->width * m->height));
+    c->ncache = c->ncache < c->n ? c->ncache : c->n;
+    if (!(c->cache = calloc((size_t)c->ncache + 1, sizeof(*c->cache)))) {
+        rc = evs_fail(EVS_ERR_NOMEM, "eval", "out of memory");
+        goto end;
     }
+    c->warp = warps, c->lost = lost, warps = NULL, lost = NULL;
     ec->registered = 1;
 end:
-    if (rc < 0 || !ec->registered) {
-        for (int i = 0; c->canon && i < c->n; i++)
-            evs_image_free(&c->canon[i]);
-    }
-    for (int i = 0; frames && i < c->n; i++)
-        evs_image_free(&frames[i]);
-    free(frames);
+    for (int i = 0; i < ns; i++)
+        evs_image_free(&sf[i]);
     free(warps);
     free(lost);
     free(s.tex), free(s.rec), free(s.c);
     evs_image_free(&s.canon);
     evs_tracker_free(&t);
-    evs_image_free(&f);
     evs_video_free(&rd);
     return rc;
 }
@@ -419,31 +487,78 @@ typedef struct Ctx {
     float *tex, *rec, *cbuf;
 } Ctx;
 
-static EvsSynth *sys_synth(const Ctx *x, int nalpha, int sys, double *alpha)
+/* Where system @p sys's synthesiser is kept, and its alpha. */
+static EvsSynth **sys_slot(Ctx *x, int nalpha, int sys, double *alpha)
 {
-    if (sys < nalpha) {
-        *alpha = x->o->alphas[sys];
-        return x->full;
-    }
-    *alpha = 0;
+    *alpha = sys < nalpha ? x->o->alphas[sys] : 0;
     switch (sys - nalpha) {
     case SYS_VWS:
-        return x->vws;
+        return &x->vws;
     case SYS_LINEAR:
-        return x->lin;
+        return &x->lin;
     case SYS_PWB:
-        return x->pwb;
+        return &x->pwb;
     case SYS_RAW:
-        return x->raw;
+        return &x->raw;
     case SYS_NOCTX:
-        return x->noctx;
+        return &x->noctx;
     case SYS_EIGEN:
-        return x->eig;
+        return &x->eig;
     default:
-        return x->full; /* mean-viseme and nearest node keep the full plan */
+        return &x->full; /* the alphas; mean-viseme and nearest node keep the full plan */
     }
 }
 
+static EvsSynth *sys_synth(Ctx *x, int nalpha, int sys, double *alpha)
+{
+    return *sys_slot(x, nalpha, sys, alpha);
+}
+
+/* A synthesiser holds caches of real samples and render tables (about 60 MB
+ * at a 169x183 canonical frame). Only the full method's is needed all
+ * through a run, so a baseline's is made when its system is scored and
+ * freed after it. */
+static int sys_make(Ctx *x, int sys)
+{
+    double alpha;
+    EvsSynth **slot = sys_slot(x, x->o->nalphas, sys, &alpha);
+    EvsSynthParams p;
+    if (*slot)
+        return 0;
+    evs_synth_params_default(&p);
+    p.pose_weight = x->o->pose_weight, p.no_pose = x->o->no_pose;
+    switch (sys - x->o->nalphas) {
+    case SYS_VWS:
+        p.no_selection = 1;
+        break;
+    case SYS_LINEAR:
+        p.linear = 1;
+        break;
+    case SYS_PWB:
+        p.no_blend = 1;
+        break;
+    case SYS_RAW:
+        p.raw_appearance = 1;
+        break;
+    case SYS_NOCTX:
+        p.no_context = 1;
+        break;
+    case SYS_EIGEN:
+        p.eigen_render = 1;
+        break;
+    default:
+        break;
+    }
+    return evs_synth_new(slot, x->m, &p);
+}
+
+static void sys_drop(Ctx *x, int sys)
+{
+    double alpha;
+    EvsSynth **slot = sys_slot(x, x->o->nalphas, sys, &alpha);
+    if (slot != &x->full)
+        evs_synth_free(slot);
+}
 /* Mean-viseme (Cohen-Massaro-like) mouth: each phone's class mean at the
  * phone's midpoint, straight lines between midpoints. */
 static void meanvis_mouth(const Ctx *x, const EvsSynthPlan *p, float *mouth)
@@ -646,7 +761,7 @@ static void score_frame(const Ctx *x, const EvsImage *real, const EvsImage *cur,
  * every region's basis (eq. 3) and rendered by the full method's renderer,
  * scored as the systems are. Separates what the eigenspaces lose from what
  * selection and interpolation lose. mouth_sharp is left absolute. */
-static int score_oracle(Ctx *x, const Clip *c, const int *valid, EvsEvalScore *sc, EvsImage *cur)
+static int score_oracle(Ctx *x, Clip *c, const int *valid, EvsEvalScore *sc, EvsImage *cur)
 {
     const EvsModel *m = x->m;
     double acc[8] = {0};
@@ -655,15 +770,18 @@ static int score_oracle(Ctx *x, const Clip *c, const int *valid, EvsEvalScore *s
     *sc = (EvsEvalScore){NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN,
                          NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN};
     for (int f = 0; f < c->n; f++) {
+        const EvsImage *real;
         if (!valid[f])
             continue;
+        if ((rc = clip_frame(c, f, &real)) < 0)
+            return rc;
         for (int r = 0; r < m->nregions; r++)
-            if ((rc = evs_model_project_image(m, x->coef[r], r, c->canon[f])) < 0)
+            if ((rc = evs_model_project_image(m, x->coef[r], r, real)) < 0)
                 return rc;
         if ((rc = evs_renderer_face(evs_synth_renderer(x->full), cur,
                                     (const float *const *)x->coef)) < 0)
             return rc;
-        score_frame(x, c->canon[f], cur, acc);
+        score_frame(x, real, cur, acc);
         nvs++;
     }
     sc->mouth_rmse = acc[0] / nvs, sc->mouth_psnr = acc[1] / nvs, sc->mouth_ssim = acc[2] / nvs;
@@ -702,15 +820,18 @@ static void to_rgb24(EvsImage *o, const EvsImage *f)
 }
 
 /* The real frames' own step across the mouth boundary (canonical frame). */
-static int real_seam(Ctx *x, const Clip *c, const int *valid, EvsEvalClip *ec)
+static int real_seam(Ctx *x, Clip *c, const int *valid, EvsEvalClip *ec)
 {
     int rc = seam_scratch(x), n = 0;
     double s = 0, lo = INFINITY, hi = -INFINITY;
     for (int f = 0; rc >= 0 && f < c->n; f++) {
         double st;
+        const EvsImage *real;
         if (!valid[f])
             continue;
-        to_rgb24(x->seam_real, c->canon[f]);
+        if ((rc = clip_frame(c, f, &real)) < 0)
+            break;
+        to_rgb24(x->seam_real, real);
         if ((rc = evs_eval_seam_step(&st, x->seam_real, x->seam_alpha)) < 0 || !isfinite(st))
             continue;
         s += st, n++, lo = fmin(lo, st), hi = fmax(hi, st);
@@ -765,33 +886,34 @@ static double mouth_residual(Ctx *x, const EvsImage *canon)
 
 /* The real clip: mouth coefficients of the valid frames and the reference
  * levels the systems are compared with (residual, detail, motion). */
-static int score_real(Ctx *x, EvsEvalResult *res, const Clip *c, ClipWork *w, EvsEvalClip *ec)
+static int score_real(Ctx *x, EvsEvalResult *res, Clip *c, ClipWork *w, EvsEvalClip *ec)
 {
     int n = c->n, K = x->K, rc;
-    double rres = 0, rdiff = 0;
+    double rres = 0, rdiff = 0, sh = 0, dk = 0;
     int ndiff = 0;
     for (int f = 0; f < n; f++) {
-        if (!c->canon[f])
+        const EvsImage *real, *prev = NULL;
+        if ((rc = clip_frame(c, f, &real)) < 0)
+            return rc;
+        if (!real)
             continue;
         w->valid[f] = 1;
-        rres += mouth_residual(x, c->canon[f]);
+        rres += mouth_residual(x, real);
         for (int k = 0; k < K; k++)
             w->real[(size_t)f * K + k] = x->cbuf[k], w->rv[(size_t)w->nv * K + k] = x->cbuf[k];
         w->r1[w->nv] = x->cbuf[0];
         w->nv++;
-        if (f > 0 && c->canon[f - 1]) {
-            double d = rms_change(c->canon[f], c->canon[f - 1], x->mouth_mask);
+        if (f > 0 && (rc = clip_frame(c, f - 1, &prev)) < 0)
+            return rc;
+        if (prev) {
+            double d = rms_change(real, prev, x->mouth_mask);
             rdiff += d * d, ndiff++;
-            if ((rc = push_change(res, res->nsys,
-                                  rms_change(c->canon[f], c->canon[f - 1], x->face_mask))) < 0)
+            if ((rc = push_change(res, res->nsys, rms_change(real, prev, x->face_mask))) < 0)
                 return rc;
         }
+        detail(x, real, &sh, &dk);
     }
     ec->real_residual = rres / w->nv;
-    double sh = 0, dk = 0;
-    for (int f = 0; f < n; f++)
-        if (w->valid[f])
-            detail(x, c->canon[f], &sh, &dk);
     ec->real_sharp = sh / w->nv, ec->real_dark = dk / w->nv;
     if ((rc = real_seam(x, c, w->valid, ec)) < 0)
         return rc;
@@ -838,7 +960,7 @@ static void score_in_model(const Ctx *x, const ClipWork *w, EvsEvalClip *ec)
 
 /* The first scored clip gives the report's trajectory plot and strip: its
  * real coefficient trajectory and real frames at a few moments. */
-static int plots_real(const Ctx *x, EvsEvalResult *res, const Clip *c, ClipWork *w)
+static int plots_real(const Ctx *x, EvsEvalResult *res, Clip *c, ClipWork *w)
 {
     int n = c->n, K = x->K, rc;
     w->want_traj = !res->traj_real;
@@ -859,40 +981,63 @@ static int plots_real(const Ctx *x, EvsEvalResult *res, const Clip *c, ClipWork 
             while (f < n - 1 && !w->valid[f])
                 f++;
             w->moments[k] = f;
-            if (w->valid[f] && (rc = evs_image_copy(&res->strip[0][k], c->canon[f])) < 0)
+            const EvsImage *real = NULL;
+            if (w->valid[f] && ((rc = clip_frame(c, f, &real)) < 0 ||
+                                (rc = evs_image_copy(&res->strip[0][k], real)) < 0))
                 return rc;
         }
     }
     return 0;
 }
 
+/* Offset of region @p r's coefficients in an array of every region's
+ * (rank + 1 each). */
+static size_t region_offset(const EvsModel *m, int r)
+{
+    size_t o = 0;
+    for (int q = 0; q < r; q++)
+        o += (size_t)m->regions[q].rank + 1;
+    return o;
+}
+
 /* The clip's appearance into x->app: mean coefficients of every region
  * over its registered frames (labels not needed, as for a video to be
  * dubbed); the mouth's are the real coefficients projected before. */
-static int clip_appearance(Ctx *x, const Clip *c, const ClipWork *w)
+static int clip_appearance(Ctx *x, Clip *c, const ClipWork *w)
 {
     const EvsModel *m = x->m;
-    int K = x->K;
-    for (int r = 0; r < m->nregions; r++) {
-        int Kr = m->regions[r].rank;
-        double *acc = calloc((size_t)Kr + 1, sizeof(double));
-        if (!acc)
-            return evs_fail(EVS_ERR_NOMEM, "eval", "out of memory");
-        for (int i = 0; i < w->nv && r == m->mouth; i++)
-            for (int k = 0; k < Kr; k++)
-                acc[k] += w->rv[(size_t)i * K + k];
-        for (int f = 0; f < c->n && r != m->mouth; f++) {
-            if (!w->valid[f])
+    int K = x->K, rc = 0, total = 0;
+    for (int r = 0; r < m->nregions; r++)
+        total += m->regions[r].rank + 1;
+    /* one pass over the frames, every region's sum apart (each in frame
+     * order, as region by region) */
+    double *acc = calloc((size_t)total, sizeof(double));
+    if (!acc)
+        return evs_fail(EVS_ERR_NOMEM, "eval", "out of memory");
+    for (int i = 0; i < w->nv; i++)
+        for (int k = 0; k < K; k++)
+            acc[k + (size_t)region_offset(m, m->mouth)] += w->rv[(size_t)i * K + k];
+    for (int f = 0; f < c->n && m->nregions > 1; f++) {
+        const EvsImage *real;
+        if (!w->valid[f])
+            continue;
+        if ((rc = clip_frame(c, f, &real)) < 0)
+            goto end;
+        for (int r = 0; r < m->nregions; r++) {
+            if (r == m->mouth)
                 continue;
-            evs_model_project_image(m, x->coef[r], r, c->canon[f]);
-            for (int k = 0; k < Kr; k++)
-                acc[k] += x->coef[r][k];
+            double *a = acc + region_offset(m, r);
+            evs_model_project_image(m, x->coef[r], r, real);
+            for (int k = 0; k < m->regions[r].rank; k++)
+                a[k] += x->coef[r][k];
         }
-        for (int k = 0; k < Kr; k++)
-            x->app[r][k] = (float)(acc[k] / w->nv);
-        free(acc);
     }
-    return 0;
+    for (int r = 0; r < m->nregions; r++)
+        for (int k = 0; k < m->regions[r].rank; k++)
+            x->app[r][k] = (float)(acc[region_offset(m, r) + k] / w->nv);
+end:
+    free(acc);
+    return rc;
 }
 
 /* Photorealism of the real frames, judged with the lighting taken out:
@@ -949,7 +1094,7 @@ static int score_motion(Ctx *x, const Clip *c, ClipWork *w, const EvsSynth *sy,
 /* System @p s on clip @p ci from the clip's own labels: every frame
  * rendered and scored against the real one (image, coefficients, motion,
  * frame-to-frame jumps), and its frames for the plots. */
-static int score_system(Ctx *x, EvsEvalResult *res, int ci, const Clip *c, ClipWork *w, int s)
+static int score_system(Ctx *x, EvsEvalResult *res, int ci, Clip *c, ClipWork *w, int s)
 {
     int rc, n = c->n, K = x->K, nalpha = x->o->nalphas;
     EvsEvalClip *ec = &res->clips[ci];
@@ -982,12 +1127,15 @@ static int score_system(Ctx *x, EvsEvalResult *res, int ci, const Clip *c, ClipW
                     join = 1;
             push_jump(res->jumps[s], (EvsEvalJump){ci, f, join, fc});
         }
+        const EvsImage *real;
         if (!w->valid[f])
             continue;
-        score_frame(x, c->canon[f], w->cur, acc);
+        if ((rc = clip_frame(c, f, &real)) < 0)
+            goto end;
+        score_frame(x, real, w->cur, acc);
         if (nvs % SEAM_EVERY == 0) {
             double st = NAN;
-            if ((rc = paste_seam(x, &st, sy, c->canon[f], w->cur)) < 0)
+            if ((rc = paste_seam(x, &st, sy, real, w->cur)) < 0)
                 goto end;
             if (isfinite(st))
                 seam += st, nseam++;
@@ -1035,7 +1183,7 @@ end:
 
 /* Lip-sync of system @p s: the same system driven by other sentences'
  * labels, stretched onto this clip, against the real frames. */
-static int score_mismatch(Ctx *x, const Clip *c, ClipWork *w, int s, Clip **others, int nothers,
+static int score_mismatch(Ctx *x, Clip *c, ClipWork *w, int s, Clip **others, int nothers,
                           EvsEvalScore *sc)
 {
     int rc = 0, n = c->n, K = x->K, nalpha = x->o->nalphas, nmis = 0;
@@ -1052,12 +1200,14 @@ static int score_mismatch(Ctx *x, const Clip *c, ClipWork *w, int s, Clip **othe
         double ei = 0, ec2 = 0;
         int cnt = 0;
         for (int f = 0; f < n; f++) {
+            const EvsImage *real;
             if (!w->valid[f])
                 continue;
-            if ((rc = render_frame(x, sy, p, mv, f, w->cur)) < 0)
+            if ((rc = render_frame(x, sy, p, mv, f, w->cur)) < 0 ||
+                (rc = clip_frame(c, f, &real)) < 0)
                 break;
             double v;
-            evs_eval_image_rmse(&v, c->canon[f], w->cur, x->mouth_mask);
+            evs_eval_image_rmse(&v, real, w->cur, x->mouth_mask);
             ei += v;
             for (int k = 0; k < K; k++) {
                 double dd = w->real[(size_t)f * K + k] - mm[(size_t)f * K + k];
@@ -1110,10 +1260,12 @@ static int score_clip(Ctx *x, EvsEvalResult *res, int ci, Clip *c, Clip **others
     ec->oracle.mouth_sharp /= ec->real_sharp;
     if ((rc = real_nn(x, &w, ec)) < 0)
         goto end;
-    for (int s = 0; s < res->nsys; s++)
-        if ((rc = score_system(x, res, ci, c, &w, s)) < 0 ||
+    for (int s = 0; s < res->nsys; s++) {
+        if ((rc = sys_make(x, s)) < 0 || (rc = score_system(x, res, ci, c, &w, s)) < 0 ||
             (rc = score_mismatch(x, c, &w, s, others, nothers, &ec->s[s])) < 0)
             goto end;
+        sys_drop(x, s);
+    }
 end:
     evs_image_free(&w.prev);
     evs_image_free(&w.cur);
@@ -1138,21 +1290,12 @@ static int ctx_init(Ctx *x, const EvsModel *m, const EvsEvalOpts *o)
     x->m = m, x->o = o;
     const EvsRegion *M = &m->regions[m->mouth];
     x->K = M->rank, x->dim = M->dim;
-    /* one synthesiser per system that differs in its parameters */
-    struct {
-        EvsSynth **s;
-        int *flag;
-    } sys[] = {{&x->full, NULL},          {&x->vws, &p.no_selection},   {&x->lin, &p.linear},
-               {&x->pwb, &p.no_blend},    {&x->raw, &p.raw_appearance}, {&x->noctx, &p.no_context},
-               {&x->eig, &p.eigen_render}};
-    for (size_t k = 0; k < sizeof(sys) / sizeof(sys[0]); k++) {
-        evs_synth_params_default(&p);
-        p.pose_weight = o->pose_weight, p.no_pose = o->no_pose;
-        if (sys[k].flag)
-            *sys[k].flag = 1;
-        if ((rc = evs_synth_new(sys[k].s, m, &p)) < 0)
-            return rc;
-    }
+    /* the full method's synthesiser; the baselines' are made as they are
+     * scored (sys_make) */
+    evs_synth_params_default(&p);
+    p.pose_weight = o->pose_weight, p.no_pose = o->no_pose;
+    if ((rc = evs_synth_new(&x->full, m, &p)) < 0)
+        return rc;
     size_t nt = (size_t)x->K * m->nframes;
     const float *xn = evs_synth_coeffs(x->full, m->mouth);
     x->train_norm = malloc(sizeof(double) * nt + 1);
@@ -1365,6 +1508,7 @@ int evs_app_eval_run(const char *model, const char *const *videos, int nvideos,
         evs_progress_update(pg, i + 1);
     }
     evs_progress_free(&pg);
+    evs_aligner_free(&al); /* its acoustic model is not needed for the scoring */
     if ((rc = ctx_init(&x, m, o)) < 0)
         goto end;
     res.traj_coef = x.artic;
