@@ -24,7 +24,7 @@ static void print_info(const char *path, const EvsMediaInfo *m)
             printf("rotation: %d (frames are turned %d degrees clockwise for display)\n",
                    m->rotation, m->rotation);
         printf("pix_fmt: %s\n", m->pix_fmt);
-        printf("fps: %g%s\n", m->fps, m->vfr ? " (variable frame rate)" : "");
+        printf("fps: %.10g%s\n", m->fps, m->vfr ? " (variable frame rate)" : "");
         printf("frames: %lld\n", (long long)m->nframes);
     } else {
         printf("video: none\n");

@@ -404,14 +404,8 @@ static int run(int argc, char **argv)
                         .crf = crf,
                         .audio_rate = rate,
                         .audio_channels = channels};
-    if (fabs(fps - lrint(fps)) < 1e-3) {
-        wo.fps_num = (int)lrint(fps);
-        wo.fps_den = 1;
-    } else {
-        wo.fps_num = (int)lrint(fps * 1001);
-        wo.fps_den = 1001;
-    }
-    if ((rc = evs_video_writer_new(&wr, out, &wo)) < 0)
+    if ((rc = evs_fps_rational(fps, &wo.fps_num, &wo.fps_den)) < 0 ||
+        (rc = evs_video_writer_new(&wr, out, &wo)) < 0)
         goto end;
     /* After the writer: the atomic-output handler is installed by then, and
      * ours replaces it so Ctrl-C, a kill or a closed terminal finalise the

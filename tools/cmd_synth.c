@@ -137,7 +137,7 @@ static int run(int argc, char **argv)
          "no LABELS: auto (the speaker model if the model has one, else recognition), recognition, "
          "speaker or refined",
          0, 0, 0},
-        {"fps", 0, EVS_OPT_DOUBLE, &o.fps, "F", "output frame rate (default: the model's)", 0, 240,
+        {"fps", 0, EVS_OPT_DOUBLE, &o.fps, "F", "output frame rate (default: the model's)", 1, 240,
          0},
         {"frames", 0, EVS_OPT_STRING, &o.frames_dir, "DIR", "also (or only) write PNG frames", 0, 0,
          0},

@@ -274,9 +274,9 @@ static int run_one(const EvsSynthOpts *o, const EvsModel *m, EvsSynth *s, double
     if ((rc = evs_image_alloc(&canon, m->width, m->height, EVS_PIX_RGBF)) < 0)
         goto end;
     if (o->output) {
-        int num = (int)lround(fps), den = 1;
-        if (fabs(fps - num) > 1e-6)
-            num = (int)lround(fps * 1000), den = 1000;
+        int num, den;
+        if ((rc = evs_fps_rational(fps, &num, &den)) < 0)
+            goto end;
         EvsWriterOpts wo = {.width = ow,
                             .height = oh,
                             .fps_num = num,

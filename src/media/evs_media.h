@@ -45,6 +45,11 @@ typedef struct EvsMediaInfo {
  *  @param info filled on success (zeroed first)
  *  @return 0, or a negative code with "media: <path>: <what>" recorded */
 int evs_media_probe(EvsMediaInfo *info, const char *path);
+/** A frame rate as the fraction a writer stores: the nearest with small
+ *  terms, so 30000/1001 comes back from its double (29.970029...), 2997/100
+ *  from 29.97 and 25/2 from 12.5 (frame n is then at exactly n / fps).
+ *  @return 0, or EVS_ERR_RANGE for a rate outside (0, 1000] */
+int evs_fps_rational(double fps, int *num, int *den);
 
 typedef struct EvsVideoReader EvsVideoReader;
 /** Open a video file, a folder of images (natural name order: f2 before

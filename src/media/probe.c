@@ -9,6 +9,7 @@
 #include <libavcodec/avcodec.h>
 #include <libavformat/avformat.h>
 #include <libavutil/pixdesc.h>
+#include <libavutil/rational.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -173,4 +174,15 @@ int evs_media_probe(EvsMediaInfo *info, const char *path)
         rc = scan_packets(path, fmt, vidx, info);
     avformat_close_input(&fmt);
     return rc;
+}
+
+int evs_fps_rational(double fps, int *num, int *den)
+{
+    if (!(fps > 0 && fps <= 1000))
+        return evs_fail(EVS_ERR_RANGE, "media", "frame rate %g is outside (0, 1000]", fps);
+    /* the continued fraction stops at the first convergent this close:
+     * rates are typed or stored with a denominator of at most 1001 */
+    AVRational q = av_d2q(fps, 1 << 20);
+    *num = q.num, *den = q.den;
+    return 0;
 }

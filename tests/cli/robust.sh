@@ -162,7 +162,7 @@ fi
 # ---- numbers: a negative rate is refused, not taken for "the model's";
 # a huge symbol in a labels file is clipped in the message
 expect_fail 2 "synth --fps -5" "$EVS" synth "$tmp/M.evsm" "$tmp/ph.tsv" --fps -5 -o "$tmp/out/o.mp4"
-expect_msg "synth --fps -5" "outside [0, 240]"
+expect_msg "synth --fps -5" "outside [1, 240]"
 { printf '0\t0.5\tsil\n0.5\t1.0\t'; head -c 100000 /dev/zero | tr '\0' 'A'; printf '\n'; } > "$tmp/huge.tsv"
 expect_fail 1 "a 100 000-character symbol" "$EVS" synth "$tmp/M.evsm" "$tmp/huge.tsv" -o "$tmp/out/o.mp4"
 [ "$(wc -c < "$err")" -lt 400 ] || { echo "FAIL: the symbol is printed whole ($(wc -c < "$err") bytes)"; fail=1; }
