@@ -168,6 +168,47 @@ static void test_errors(void)
     evs_error_clear();
 }
 
+/* evs_atomic_file: the handle's stream, its writes checked at commit. */
+static void test_atomic_file(void)
+{
+    char dir[] = "/tmp/evs_core_XXXXXX";
+    EVS_CHECK(mkdtemp(dir) != NULL);
+    char final[512];
+    snprintf(final, sizeof(final), "%s/out.txt", dir);
+    EvsAtomic *a = NULL;
+    FILE *f = NULL, *g = NULL;
+    EVS_CHECK(evs_atomic_new(&a, final, "test") == 0);
+    EVS_CHECK(evs_atomic_file(a, "w", &f) == 0 && f);
+    EVS_CHECK(evs_atomic_file(a, "w", &g) == 0 && g == f); /* one stream per handle */
+    fputs("hello\n", f);
+    EVS_CHECK(access(final, F_OK) != 0);
+    EVS_CHECK(evs_atomic_commit(&a) == 0 && a == NULL);
+    char *data = NULL;
+    size_t n = 0;
+    EVS_CHECK(evs_file_load(&data, &n, final, "test") == 0 && n == 6 && !strcmp(data, "hello\n"));
+    free(data);
+    /* abort closes the stream and leaves nothing */
+    EVS_CHECK(evs_atomic_new(&a, final, "test") == 0 && evs_atomic_file(a, "w", &f) == 0);
+    char tmp[600];
+    snprintf(tmp, sizeof(tmp), "%s", evs_atomic_path(a));
+    fputs("x", f);
+    evs_atomic_abort(&a);
+    EVS_CHECK(a == NULL && access(tmp, F_OK) != 0);
+    EVS_CHECK(evs_file_load(&data, &n, final, "test") == 0 && n == 6);
+    free(data);
+    /* a full disk shows at the flush: the commit fails with one message */
+    if (access("/dev/full", W_OK) == 0) {
+        evs_error_clear();
+        EVS_CHECK(evs_atomic_new(&a, "/dev/full", "test") == 0 && evs_atomic_file(a, "w", &f) == 0);
+        fputs("lost", f);
+        EVS_CHECK(evs_atomic_commit(&a) == EVS_ERR_IO && a == NULL);
+        EVS_CHECK(evs_error_message() && strstr(evs_error_message(), "write failed"));
+        evs_error_clear();
+    }
+    unlink(final);
+    rmdir(dir);
+}
+
 static void test_atomic(void)
 {
     char dir[] = "/tmp/evs_core_XXXXXX";
@@ -528,6 +569,7 @@ int main(void)
     test_options_help();
     test_errors();
     test_atomic();
+    test_atomic_file();
     test_helpers();
     test_images();
     test_draw();

@@ -149,20 +149,13 @@ static int save_words_tsv(const char *path, const EvsLabels *w, const double *co
     int rc;
     if ((rc = evs_atomic_new(&at, path, "align")) < 0)
         return rc;
-    if (!(fp = fopen(evs_atomic_path(at), "w"))) {
-        rc = evs_fail(EVS_ERROR(errno), "align", "%s: cannot write: %s", path, strerror(errno));
+    if ((rc = evs_atomic_file(at, "w", &fp)) < 0)
         goto end;
-    }
     fputs("# start\tend\tword\tconfidence\n", fp);
     for (int i = 0; i < w->n; i++)
         fprintf(fp, "%.6f\t%.6f\t%s\t%.3f\n", w->v[i].start, w->v[i].end, w->v[i].sym, conf[i]);
-    int bad = ferror(fp), cl = fclose(fp);
-    fp = NULL;
-    rc = bad || cl ? evs_fail(EVS_ERR_IO, "align", "%s: write failed", path)
-                   : evs_atomic_commit(&at);
+    rc = evs_atomic_commit(&at);
 end:
-    if (fp)
-        fclose(fp);
     evs_atomic_abort(&at);
     return rc;
 }

@@ -405,11 +405,9 @@ static int write_md(const EvsEvalResult *r, const Emph *e, const char *path)
     int rc = evs_atomic_new(&at, path, "eval"), nreg = 0;
     if (rc < 0)
         return rc;
-    FILE *f = fopen(evs_atomic_path(at), "w");
-    if (!f) {
-        rc = evs_fail(EVS_ERROR(errno), "eval", "%s: %s", path, strerror(errno));
+    FILE *f;
+    if ((rc = evs_atomic_file(at, "w", &f)) < 0)
         goto end;
-    }
     for (int i = 0; i < r->nclips; i++)
         nreg += r->clips[i].registered;
     fprintf(f, "# evs eval: %s\n\n%d held-out clips, %d scored (means over scored clips).\n\n",
@@ -524,10 +522,6 @@ static int write_md(const EvsEvalResult *r, const Emph *e, const char *path)
         "black, full red, VWS blue, "
         "linear green, mean-viseme orange), strip.png (rows real, full, VWS, linear).\n",
         none ? " none" : "", r->traj_coef + 1);
-    if (fclose(f) != 0) {
-        rc = evs_fail(EVS_ERR_IO, "eval", "%s: write failed", path);
-        goto end;
-    }
     rc = evs_atomic_commit(&at);
 end:
     evs_atomic_abort(&at);

@@ -36,20 +36,16 @@ static int write_report(const char *path, const EvsCorpusWords *w, const EvsCorp
     int rc = evs_atomic_new(&a, path, "label-corpus");
     if (rc < 0)
         return rc;
-    FILE *f = fopen(evs_atomic_path(a), "w");
-    if (!f) {
+    FILE *f;
+    if ((rc = evs_atomic_file(a, "w", &f)) < 0) {
         evs_atomic_abort(&a);
-        return evs_fail(EVS_ERR_IO, "label-corpus", "%s: cannot write", path);
+        return rc;
     }
     fprintf(f, "# start\tend\tstatus\tword\n");
     for (int i = 0; i < r->nitems; i++)
         fprintf(f, "%.3f\t%.3f\t%s\t%s\n", r->items[i].start, r->items[i].end,
                 evs_match_kind_name(r->items[i].kind),
                 r->items[i].word >= 0 ? w->word[r->items[i].word] : "-");
-    if (fclose(f) != 0) {
-        evs_atomic_abort(&a);
-        return evs_fail(EVS_ERR_IO, "label-corpus", "%s: write failed", path);
-    }
     return evs_atomic_commit(&a);
 }
 

@@ -232,6 +232,14 @@ int evs_atomic_new(EvsAtomic **out, const char *final_path, const char *domain);
 int evs_output_check(const char *path, const char *domain);
 /** Path of the temporary, for libraries that open by name. */
 const char *evs_atomic_path(const EvsAtomic *self);
+/** The temporary as a stdio stream, owned by the handle (a second call
+ *  gives the same stream): write to it, then evs_atomic_commit() closes
+ *  it, and a write error, a failed flush or close (disk full) fails the
+ *  commit with "domain: path: write failed" and leaves nothing;
+ *  evs_atomic_abort() closes it too.
+ *  @param mode fopen's "w" or "wb"
+ *  @return 0 or a negative code with the message recorded */
+int evs_atomic_file(EvsAtomic *self, const char *mode, FILE **fp);
 /** An output folder written whole: files go into a hidden folder beside
  *  @p dir, moved into place by evs_outdir_commit(), replacing a folder an
  *  earlier run wrote (never one holding other files). Interrupted runs

@@ -21,6 +21,7 @@ struct EvsAtomic {
     char tmp_path[PATH_MAX];
     const char *domain;
     int direct; /* a character device or FIFO, written in place */
+    FILE *fp;   /* evs_atomic_file's stream, closed by commit or abort */
     EvsAtomic *next;
 };
 
@@ -254,6 +255,27 @@ const char *evs_atomic_path(const EvsAtomic *a)
     return a ? a->tmp_path : NULL;
 }
 
+int evs_atomic_file(EvsAtomic *self, const char *mode, FILE **fp)
+{
+    *fp = NULL;
+    if (!self->fp && !(self->fp = fopen(self->tmp_path, mode)))
+        return evs_fail(EVS_ERROR(errno), self->domain, "%s: cannot write: %s", self->final_path,
+                        strerror(errno));
+    *fp = self->fp;
+    return 0;
+}
+
+/* The stream's writes are checked once, here: a failed fprintf or fwrite
+ * leaves the error flag set, and a full disk may show only at the flush. */
+static int close_file(EvsAtomic *a)
+{
+    if (!a->fp)
+        return 0;
+    int bad = ferror(a->fp), cl = fclose(a->fp);
+    a->fp = NULL;
+    return bad || cl ? evs_fail(EVS_ERR_IO, a->domain, "%s: write failed", a->final_path) : 0;
+}
+
 static void unregister(EvsAtomic *a)
 {
     pthread_mutex_lock(&live_lock);
@@ -271,6 +293,10 @@ int evs_atomic_commit(EvsAtomic **pa)
     int rc = 0;
     if (!a)
         return EVS_ERR_INVAL;
+    if ((rc = close_file(a)) < 0) {
+        evs_atomic_abort(pa);
+        return rc;
+    }
     if (a->direct) {
         free(a);
         *pa = NULL;
@@ -296,6 +322,8 @@ void evs_atomic_abort(EvsAtomic **pa)
 {
     if (!pa || !*pa)
         return;
+    if ((*pa)->fp)
+        fclose((*pa)->fp), (*pa)->fp = NULL;
     if ((*pa)->direct) {
         free(*pa);
         *pa = NULL;

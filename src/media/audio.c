@@ -284,10 +284,8 @@ int evs_audio_write_wav(const char *path, const float *pcm, int64_t nsamples, in
         return evs_fail(EVS_ERR_RANGE, "media", "%s: too much audio for a WAV file", path);
     if ((rc = evs_atomic_new(&a, path, "media")) < 0)
         return rc;
-    if (!(f = fopen(evs_atomic_path(a), "wb"))) {
-        rc = evs_fail(EVS_ERROR(errno), "media", "%s: cannot write: %s", path, strerror(errno));
+    if ((rc = evs_atomic_file(a, "wb", &f)) < 0)
         goto end;
-    }
     uint8_t h[44];
     memcpy(h, "RIFF", 4);
     put32(h + 4, (uint32_t)(36 + bytes));
@@ -326,18 +324,8 @@ int evs_audio_write_wav(const char *path, const float *pcm, int64_t nsamples, in
             goto end;
         }
     }
-    if (fclose(f) != 0) {
-        f = NULL;
-        {
-            rc = write_fail(path);
-            goto end;
-        }
-    }
-    f = NULL;
     rc = evs_atomic_commit(&a);
 end:
-    if (f)
-        fclose(f);
     free(buf);
     evs_atomic_abort(&a);
     return rc;

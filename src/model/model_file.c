@@ -311,22 +311,11 @@ int evs_model_save(const EvsModel *self, const char *path)
     }
     if ((rc = evs_atomic_new(&at, path, "model")) < 0)
         goto end;
-    f = fopen(evs_atomic_path(at), "wb");
-    if (!f) {
-        rc = evs_fail(EVS_ERROR(errno), "model", "%s: %s", path, strerror(errno));
+    if ((rc = evs_atomic_file(at, "wb", &f)) < 0)
         goto end;
-    }
-    size_t wrote = fwrite(b.p, 1, b.n, f);
-    int cerr = fclose(f);
-    f = NULL;
-    if (wrote != b.n || cerr) {
-        rc = evs_fail(EVS_ERR_IO, "model", "%s: write failed (disk full?)", path);
-        goto end;
-    }
+    fwrite(b.p, 1, b.n, f); /* a short write sets the error flag commit checks */
     rc = evs_atomic_commit(&at);
 end:
-    if (f)
-        fclose(f);
     evs_atomic_abort(&at);
     free(b.p);
     return rc;

@@ -272,24 +272,16 @@ int evs_cues_save(const char *path, const EvsLabels *cues, const EvsCuesWriteOpt
     int rc;
     if ((rc = evs_atomic_new(&at, path, "cues")) < 0)
         return rc;
-    if (!(fp = fopen(evs_atomic_path(at), "w"))) {
-        rc = evs_fail(EVS_ERROR(errno), "cues", "%s: cannot write: %s", path, strerror(errno));
+    if ((rc = evs_atomic_file(at, "w", &fp)) < 0)
         goto end;
-    }
     const char *sound = opts->sound_file ? opts->sound_file : "";
     rc = !strcmp(fmt, "tsv")    ? write_tsv(fp, cues, dur, opts->extended)
          : !strcmp(fmt, "json") ? write_json(fp, cues, dur, sound)
          : !strcmp(fmt, "xml")  ? write_xml(fp, cues, dur, sound)
                                : write_dat(fp, cues, opts->fps > 0 ? opts->fps : 24, opts->preston);
-    if (rc < 0)
-        goto end;
-    int bad = ferror(fp), cl = fclose(fp);
-    fp = NULL;
-    rc =
-        bad || cl ? evs_fail(EVS_ERR_IO, "cues", "%s: write failed", path) : evs_atomic_commit(&at);
+    if (rc >= 0)
+        rc = evs_atomic_commit(&at);
 end:
-    if (fp)
-        fclose(fp);
     evs_atomic_abort(&at);
     return rc;
 }

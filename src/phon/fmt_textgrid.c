@@ -351,23 +351,13 @@ int evs_labels_save_textgrid(const char *path, const EvsLabels *const *tiers,
             xmax = fmax(xmax, tiers[k]->v[tiers[k]->n - 1].end);
     if ((rc = evs_atomic_new(&at, path, "labels")) < 0)
         return rc;
-    if (!(fp = fopen(evs_atomic_path(at), "w"))) {
-        rc = evs_fail(EVS_ERROR(errno), "labels", "%s: cannot write: %s", path, strerror(errno));
+    if ((rc = evs_atomic_file(at, "w", &fp)) < 0)
         goto end;
-    }
     write_head(fp, xmax, ntiers);
     for (int k = 0; k < ntiers; k++)
         write_tier(fp, tiers[k], names[k], k + 1, xmax);
-    int bad = ferror(fp), cl = fclose(fp);
-    fp = NULL;
-    if (bad || cl) {
-        rc = evs_fail(EVS_ERR_IO, "labels", "%s: write failed", path);
-        goto end;
-    }
     rc = evs_atomic_commit(&at);
 end:
-    if (fp)
-        fclose(fp);
     evs_atomic_abort(&at);
     return rc;
 }

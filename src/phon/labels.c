@@ -678,24 +678,10 @@ int evs_labels_save(const char *path, const EvsLabels *labels, const char *forma
     }
     if ((rc = evs_atomic_new(&at, path, "labels")) < 0)
         goto end;
-    fp = fopen(evs_atomic_path(at), "w");
-    if (!fp) {
-        rc = evs_fail(EVS_ERROR(errno), "labels", "%s: cannot write: %s", path, strerror(errno));
+    if ((rc = evs_atomic_file(at, "w", &fp)) < 0 || (rc = write(fp, labels)) < 0)
         goto end;
-    }
-    if ((rc = write(fp, labels)) < 0)
-        goto end;
-    int bad = ferror(fp);
-    int cl = fclose(fp);
-    fp = NULL;
-    if (bad || cl) {
-        rc = evs_fail(EVS_ERR_IO, "labels", "%s: write failed", path);
-        goto end;
-    }
     rc = evs_atomic_commit(&at);
 end:
-    if (fp)
-        fclose(fp);
     evs_atomic_abort(&at);
     evs_labels_free(&cues);
     return rc;

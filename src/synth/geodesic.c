@@ -450,7 +450,8 @@ static void cache_save(const EvsGeoGraph *g, const char *dir)
         evs_error_clear();
         return;
     }
-    FILE *f = fopen(evs_atomic_path(a), "wb");
+    FILE *f = NULL;
+    evs_atomic_file(a, "wb", &f);
     int64_t ne = g->off[g->n];
     uint64_t key = cache_key(g), h = 0xcbf29ce484222325ull;
     h = fnv(h, g->off, sizeof(int) * ((size_t)g->n + 1));
@@ -462,8 +463,6 @@ static void cache_save(const EvsGeoGraph *g, const char *dir)
              fwrite(g->adj, sizeof(int), (size_t)ne, f) == (size_t)ne &&
              fwrite(g->wt, sizeof(float), (size_t)ne, f) == (size_t)ne &&
              fwrite(&h, sizeof(h), 1, f) == 1;
-    if (f && fclose(f) != 0)
-        ok = 0;
     if (ok && evs_atomic_commit(&a) == 0)
         evs_verbose("synth: geodesic graph cached in %s\n", path);
     else
@@ -893,7 +892,8 @@ static void table_save(const EvsGeoTable *t, const char *dir, const char *path, 
         evs_error_clear();
         return;
     }
-    FILE *f = fopen(evs_atomic_path(a), "wb");
+    FILE *f = NULL;
+    evs_atomic_file(a, "wb", &f);
     size_t cells = (size_t)t->m * t->m;
     uint64_t sum = hash64(key, t->d, sizeof(double) * cells);
     int pad = 0;
@@ -901,8 +901,6 @@ static void table_save(const EvsGeoTable *t, const char *dir, const char *path, 
              fwrite(&t->m, sizeof(int), 1, f) == 1 && fwrite(&pad, sizeof(int), 1, f) == 1 &&
              fwrite(t->d, sizeof(double), cells, f) == cells &&
              fwrite(&sum, sizeof(sum), 1, f) == 1;
-    if (f && fclose(f) != 0)
-        ok = 0;
     if (ok && evs_atomic_commit(&a) == 0)
         evs_verbose("synth: unit distance table cached in %s\n", path);
     else
