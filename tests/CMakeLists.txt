@@ -7,9 +7,12 @@ get_filename_component(EVS_SHARED_DIR ${CMAKE_SOURCE_DIR}/../shared ABSOLUTE)
 add_executable(mkmedia ${CMAKE_CURRENT_SOURCE_DIR}/tools/mkmedia.c)
 target_include_directories(mkmedia PRIVATE ${AVDEVICE_INCLUDE_DIRS})
 target_link_libraries(mkmedia PRIVATE PkgConfig::FFMPEG ${AVDEVICE_LINK_LIBRARIES})
+# Model files with a value patched and a valid CRC (what only validation refuses).
+add_executable(mkmodel ${CMAKE_CURRENT_SOURCE_DIR}/tools/mkmodel.c)
+target_link_libraries(mkmodel PRIVATE PkgConfig::FFMPEG m)
 set(test_env "EVS_SRC=${CMAKE_SOURCE_DIR}" "EVS_SHARED=${EVS_SHARED_DIR}"
              "EVS=$<TARGET_FILE:evs>" "EVS_BUILD=${CMAKE_BINARY_DIR}"
-             "EVS_MKMEDIA=$<TARGET_FILE:mkmedia>")
+             "EVS_MKMEDIA=$<TARGET_FILE:mkmedia>" "EVS_MKMODEL=$<TARGET_FILE:mkmodel>")
 foreach(f ${unit_tests})
   get_filename_component(n ${f} NAME_WE)
   string(REGEX MATCH "^test_([a-z]+)" _ ${n})

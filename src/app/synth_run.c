@@ -411,7 +411,7 @@ int evs_app_synth_batch(const EvsSynthOpts *o, const char *const *labels, int n,
     EvsModel *m = NULL;
     EvsSynth *s = NULL;
     struct stat st;
-    int rc = 0, done = 0;
+    int rc = 0, done = 0, made = 0;
     if (n <= 0)
         return evs_fail(EVS_ERR_USAGE, "synth", "batch: no label files");
     if (!outdir || !*outdir)
@@ -428,14 +428,17 @@ int evs_app_synth_batch(const EvsSynthOpts *o, const char *const *labels, int n,
                                 "batch: %s and %s would both be %s/%s.mp4 (rename one)", labels[j],
                                 labels[i], outdir, bi);
         }
-    if (stat(outdir, &st) != 0 && mkdir(outdir, 0777) != 0)
-        return evs_fail(EVS_ERROR(errno), "synth", "batch: cannot make folder %s: %s", outdir,
-                        strerror(errno));
-    if (stat(outdir, &st) != 0 || !S_ISDIR(st.st_mode))
-        return evs_fail(EVS_ERR_USAGE, "synth", "batch: -o must name a folder, got '%s'", outdir);
     if (audio_dir && (stat(audio_dir, &st) != 0 || !S_ISDIR(st.st_mode)))
         return evs_fail(EVS_ERR_USAGE, "synth", "batch: --audio-dir '%s' is not a folder",
                         audio_dir);
+    if (stat(outdir, &st) != 0) {
+        if (mkdir(outdir, 0777) != 0)
+            return evs_fail(EVS_ERROR(errno), "synth", "batch: cannot make folder %s: %s", outdir,
+                            strerror(errno));
+        made = 1;
+    }
+    if (stat(outdir, &st) != 0 || !S_ISDIR(st.st_mode))
+        return evs_fail(EVS_ERR_USAGE, "synth", "batch: -o must name a folder, got '%s'", outdir);
     EvsSynthOpts one = *o;
     one.labels = labels[0], one.output = outdir, one.frames_dir = NULL;
     if ((rc = check_opts(&one)) < 0 || (rc = load_synth(o, &m, &s)) < 0)
@@ -470,6 +473,9 @@ end:
     if (rc < 0 && done > 0)
         evs_warn("synth", "batch stopped after %d of %d sentences; their videos are complete", done,
                  n);
+    /* a failure before the first video (a bad model) leaves no folder */
+    if (rc < 0 && !done && made)
+        rmdir(outdir);
     evs_synth_free(&s);
     evs_model_free(&m);
     return rc;

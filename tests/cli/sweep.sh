@@ -46,8 +46,19 @@ run() {
     find "$tmp" \( -name '*.part-*' -o -name '*.evs-tmp-*' -o -name '*.evs-old-*' \) -exec rm -rf {} +
   fi
   [ $rc -eq 0 ] && nok=$((nok + 1)) || nfail=$((nfail + 1))
+  last_rc=$rc
   [ -n "${SWEEP_VERBOSE:-}" ] && echo "run: $what: exit $rc $(head -c 200 "$tmp/stderr")"
   return 0
+}
+
+# refuse WHAT OUT CMD...: run, and the run must fail with exit 1 and leave
+# nothing at OUT (an output path, or "" for none).
+refuse() {
+  local what=$1 out=$2
+  shift 2
+  run "$what" "$@"
+  [ "$last_rc" -eq 1 ] || { echo "FAIL: $what: exit $last_rc (want 1)"; head -3 "$tmp/stderr"; fail=1; }
+  [ -z "$out" ] || [ ! -e "$out" ] || { echo "FAIL: $what: left $out"; fail=1; rm -rf "$out"; }
 }
 
 # ------------------------------------------------------------ the corpus
@@ -105,6 +116,14 @@ printf '\x55' | dd of="$in/x_flip.evsm" bs=1 seek=$(($(stat -c %s "$in/M.evsm") 
 head -c 4096 /dev/urandom > "$in/x_random.evsm"
 printf '' > "$in/x_empty.evsm"
 models=("$in"/x_*)
+# CRC-valid models with one value patched (NaN/Inf in a region's mean,
+# basis, coefficients or singular values; fps 0 or NaN): only validation
+# can refuse them
+: "${EVS_MKMODEL:?}"
+for w in fps0 fps-nan nan-mean inf-basis nan-coeffs inf-sv; do
+  "$EVS_MKMODEL" "$in/M.evsm" "$in/v_$w.evsm" "$w" 2> "$err" || { echo "FAIL: mkmodel $w"; cat "$err"; exit 1; }
+done
+bad_models=("$in"/v_*)
 
 # special inputs
 mkfifo "$in/fifo"
@@ -112,7 +131,7 @@ specials=(/dev/zero "$in/fifo" "$in/m_dir" /dev/null)
 
 sums() { find "$in" -type f -print0 | sort -z | xargs -0 cksum; }
 sums > "$tmp/sums.before"
-echo "sweep: corpus of ${#labels[@]} label files, ${#media[@]} media, ${#models[@]} models; $(($(date +%s) - t0)) s"
+echo "sweep: corpus of ${#labels[@]} label files, ${#media[@]} media, $((${#models[@]} + ${#bad_models[@]})) models; $(($(date +%s) - t0)) s"
 
 # ------------------------------------------------------------ the matrix
 for m in "${media[@]}"; do
@@ -151,6 +170,19 @@ for x in "${models[@]}"; do
   run "synth $b" "$EVS" synth -q "$x" "$in/ph.tsv" -o "$o/s_$b.mp4"
   run "say $b" "$EVS" say -q "$x" "bin blue" -o "$o/say_$b.mp4"
   run "eval $b" "$EVS" eval -q "$x" "$S" --labels "$in/good.align" -o "$o/ev_$b"
+done
+# every subcommand that reads a model refuses the patched ones
+for x in "${bad_models[@]}"; do
+  b=$(basename "$x" .evsm)
+  refuse "info $b" "" "$EVS" info "$x"
+  refuse "synth $b" "$o/v_$b.mp4" "$EVS" synth -q "$x" "$in/ph.tsv" -o "$o/v_$b.mp4"
+  refuse "synth --onto $b" "$o/vo_$b.mp4" "$EVS" synth -q "$x" "$in/ph.tsv" \
+    --onto "$T/media/video_only.mp4" -o "$o/vo_$b.mp4"
+  refuse "synth --batch $b" "$o/vb_$b" "$EVS" synth --batch -q "$x" "$in/ph.tsv" -o "$o/vb_$b"
+  refuse "say $b" "$o/vs_$b.mp4" "$EVS" say -q "$x" "bin blue" -o "$o/vs_$b.mp4"
+  refuse "eval $b" "$o/ve_$b" "$EVS" eval -q "$x" "$S" --labels "$in/good.align" --alpha 0.5 \
+    -o "$o/ve_$b"
+  refuse "align --speaker $b" "$o/va_$b.tsv" "$EVS" align -q "$S" --speaker "$x" -o "$o/va_$b.tsv"
 done
 for sp in "${specials[@]}"; do
   b=$(basename "$sp")
