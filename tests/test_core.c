@@ -178,8 +178,8 @@ static void test_atomic_file(void)
     EvsAtomic *a = NULL;
     FILE *f = NULL, *g = NULL;
     EVS_CHECK(evs_atomic_new(&a, final, "test") == 0);
-    EVS_CHECK(evs_atomic_file(a, "w", &f) == 0 && f);
-    EVS_CHECK(evs_atomic_file(a, "w", &g) == 0 && g == f); /* one stream per handle */
+    EVS_CHECK(evs_atomic_file(a, &f, "w") == 0 && f);
+    EVS_CHECK(evs_atomic_file(a, &g, "w") == 0 && g == f); /* one stream per handle */
     fputs("hello\n", f);
     EVS_CHECK(access(final, F_OK) != 0);
     EVS_CHECK(evs_atomic_commit(&a) == 0 && a == NULL);
@@ -188,7 +188,7 @@ static void test_atomic_file(void)
     EVS_CHECK(evs_file_load(&data, &n, final, "test") == 0 && n == 6 && !strcmp(data, "hello\n"));
     free(data);
     /* abort closes the stream and leaves nothing */
-    EVS_CHECK(evs_atomic_new(&a, final, "test") == 0 && evs_atomic_file(a, "w", &f) == 0);
+    EVS_CHECK(evs_atomic_new(&a, final, "test") == 0 && evs_atomic_file(a, &f, "w") == 0);
     char tmp[600];
     snprintf(tmp, sizeof(tmp), "%s", evs_atomic_path(a));
     fputs("x", f);
@@ -199,7 +199,7 @@ static void test_atomic_file(void)
     /* a full disk shows at the flush: the commit fails with one message */
     if (access("/dev/full", W_OK) == 0) {
         evs_error_clear();
-        EVS_CHECK(evs_atomic_new(&a, "/dev/full", "test") == 0 && evs_atomic_file(a, "w", &f) == 0);
+        EVS_CHECK(evs_atomic_new(&a, "/dev/full", "test") == 0 && evs_atomic_file(a, &f, "w") == 0);
         fputs("lost", f);
         EVS_CHECK(evs_atomic_commit(&a) == EVS_ERR_IO && a == NULL);
         EVS_CHECK(evs_error_message() && strstr(evs_error_message(), "write failed"));

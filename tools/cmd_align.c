@@ -149,7 +149,7 @@ static int save_words_tsv(const char *path, const EvsLabels *w, const double *co
     int rc;
     if ((rc = evs_atomic_new(&at, path, "align")) < 0)
         return rc;
-    if ((rc = evs_atomic_file(at, "w", &fp)) < 0)
+    if ((rc = evs_atomic_file(at, &fp, "w")) < 0)
         goto end;
     fputs("# start\tend\tword\tconfidence\n", fp);
     for (int i = 0; i < w->n; i++)

@@ -406,7 +406,7 @@ static int write_md(const EvsEvalResult *r, const Emph *e, const char *path)
     if (rc < 0)
         return rc;
     FILE *f;
-    if ((rc = evs_atomic_file(at, "w", &f)) < 0)
+    if ((rc = evs_atomic_file(at, &f, "w")) < 0)
         goto end;
     for (int i = 0; i < r->nclips; i++)
         nreg += r->clips[i].registered;

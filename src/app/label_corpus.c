@@ -37,7 +37,7 @@ static int write_report(const char *path, const EvsCorpusWords *w, const EvsCorp
     if (rc < 0)
         return rc;
     FILE *f;
-    if ((rc = evs_atomic_file(a, "w", &f)) < 0) {
+    if ((rc = evs_atomic_file(a, &f, "w")) < 0) {
         evs_atomic_abort(&a);
         return rc;
     }

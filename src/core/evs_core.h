@@ -239,7 +239,7 @@ const char *evs_atomic_path(const EvsAtomic *self);
  *  evs_atomic_abort() closes it too.
  *  @param mode fopen's "w" or "wb"
  *  @return 0 or a negative code with the message recorded */
-int evs_atomic_file(EvsAtomic *self, const char *mode, FILE **fp);
+int evs_atomic_file(EvsAtomic *self, FILE **fp, const char *mode);
 /** An output folder written whole: files go into a hidden folder beside
  *  @p dir, moved into place by evs_outdir_commit(), replacing a folder an
  *  earlier run wrote (never one holding other files). Interrupted runs

@@ -255,7 +255,7 @@ const char *evs_atomic_path(const EvsAtomic *a)
     return a ? a->tmp_path : NULL;
 }
 
-int evs_atomic_file(EvsAtomic *self, const char *mode, FILE **fp)
+int evs_atomic_file(EvsAtomic *self, FILE **fp, const char *mode)
 {
     *fp = NULL;
     if (!self->fp && !(self->fp = fopen(self->tmp_path, mode)))

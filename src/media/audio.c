@@ -284,7 +284,7 @@ int evs_audio_write_wav(const char *path, const float *pcm, int64_t nsamples, in
         return evs_fail(EVS_ERR_RANGE, "media", "%s: too much audio for a WAV file", path);
     if ((rc = evs_atomic_new(&a, path, "media")) < 0)
         return rc;
-    if ((rc = evs_atomic_file(a, "wb", &f)) < 0)
+    if ((rc = evs_atomic_file(a, &f, "wb")) < 0)
         goto end;
     uint8_t h[44];
     memcpy(h, "RIFF", 4);

@@ -311,7 +311,7 @@ int evs_model_save(const EvsModel *self, const char *path)
     }
     if ((rc = evs_atomic_new(&at, path, "model")) < 0)
         goto end;
-    if ((rc = evs_atomic_file(at, "wb", &f)) < 0)
+    if ((rc = evs_atomic_file(at, &f, "wb")) < 0)
         goto end;
     fwrite(b.p, 1, b.n, f); /* a short write sets the error flag commit checks */
     rc = evs_atomic_commit(&at);

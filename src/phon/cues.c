@@ -272,7 +272,7 @@ int evs_cues_save(const char *path, const EvsLabels *cues, const EvsCuesWriteOpt
     int rc;
     if ((rc = evs_atomic_new(&at, path, "cues")) < 0)
         return rc;
-    if ((rc = evs_atomic_file(at, "w", &fp)) < 0)
+    if ((rc = evs_atomic_file(at, &fp, "w")) < 0)
         goto end;
     const char *sound = opts->sound_file ? opts->sound_file : "";
     rc = !strcmp(fmt, "tsv")    ? write_tsv(fp, cues, dur, opts->extended)

@@ -351,7 +351,7 @@ int evs_labels_save_textgrid(const char *path, const EvsLabels *const *tiers,
             xmax = fmax(xmax, tiers[k]->v[tiers[k]->n - 1].end);
     if ((rc = evs_atomic_new(&at, path, "labels")) < 0)
         return rc;
-    if ((rc = evs_atomic_file(at, "w", &fp)) < 0)
+    if ((rc = evs_atomic_file(at, &fp, "w")) < 0)
         goto end;
     write_head(fp, xmax, ntiers);
     for (int k = 0; k < ntiers; k++)

@@ -678,7 +678,7 @@ int evs_labels_save(const char *path, const EvsLabels *labels, const char *forma
     }
     if ((rc = evs_atomic_new(&at, path, "labels")) < 0)
         goto end;
-    if ((rc = evs_atomic_file(at, "w", &fp)) < 0 || (rc = write(fp, labels)) < 0)
+    if ((rc = evs_atomic_file(at, &fp, "w")) < 0 || (rc = write(fp, labels)) < 0)
         goto end;
     rc = evs_atomic_commit(&at);
 end:

@@ -451,7 +451,7 @@ static void cache_save(const EvsGeoGraph *g, const char *dir)
         return;
     }
     FILE *f = NULL;
-    evs_atomic_file(a, "wb", &f);
+    evs_atomic_file(a, &f, "wb");
     int64_t ne = g->off[g->n];
     uint64_t key = cache_key(g), h = 0xcbf29ce484222325ull;
     h = fnv(h, g->off, sizeof(int) * ((size_t)g->n + 1));
@@ -893,7 +893,7 @@ static void table_save(const EvsGeoTable *t, const char *dir, const char *path, 
         return;
     }
     FILE *f = NULL;
-    evs_atomic_file(a, "wb", &f);
+    evs_atomic_file(a, &f, "wb");
     size_t cells = (size_t)t->m * t->m;
     uint64_t sum = hash64(key, t->d, sizeof(double) * cells);
     int pad = 0;
