@@ -457,6 +457,15 @@ static int write_md(const EvsEvalResult *r, const Emph *e, const char *path)
             fprintf(f, " |");
     }
     fprintf(f, " | | | %.4g |\n", q[2]);
+    fprintf(f, "| oracle (own frames projected) |");
+    for (int c = 0; c < ncols; c++) {
+        double v = oracle_mean(r, field_index(cols[c]));
+        if (isfinite(v))
+            fprintf(f, " %.4g |", v);
+        else
+            fprintf(f, " |");
+    }
+    fprintf(f, " | | | |\n");
     {
         /* the real frames' own step across the mouth boundary, per frame
          * over its clip's mean: the range a seam-free paste stays in */
@@ -480,22 +489,17 @@ static int write_md(const EvsEvalResult *r, const Emph *e, const char *path)
                 "clip's mean frame by frame.\n",
                 3, sum / k, lo, hi);
     }
-    fprintf(f, "| oracle (own frames projected) |");
-    for (int c = 0; c < ncols; c++) {
-        double v = oracle_mean(r, field_index(cols[c]));
-        if (isfinite(v))
-            fprintf(f, " %.4g |", v);
-        else
-            fprintf(f, " |");
-    }
-    fprintf(f, " | | | |\n\n");
-    fprintf(f,
-            "Emphasis (full method over alpha): Spearman rho of mouth path/s %.3f, of mouth "
-            "frame-difference energy %.3f (pooled over clips); mean path/s = %.4g + %.4g "
-            "ln(alpha + 0.02), R^2 %.3f; diff energy = %.4g + %.4g ln(alpha + 0.02), "
-            "R^2 %.3f.\n\n",
-            e->rho_path, e->rho_diff, e->intercept, e->slope, e->r2, e->intercept_d, e->slope_d,
-            e->r2_d);
+    fputc('\n', f);
+    if (r->opts->nalphas < 2)
+        fprintf(f, "Emphasis: one alpha scored; the fit over alpha needs two or more.\n\n");
+    else
+        fprintf(f,
+                "Emphasis (full method over alpha): Spearman rho of mouth path/s %.3f, of mouth "
+                "frame-difference energy %.3f (pooled over clips); mean path/s = %.4g + %.4g "
+                "ln(alpha + 0.02), R^2 %.3f; diff energy = %.4g + %.4g ln(alpha + 0.02), "
+                "R^2 %.3f.\n\n",
+                e->rho_path, e->rho_diff, e->intercept, e->slope, e->r2, e->intercept_d, e->slope_d,
+                e->r2_d);
     if (isfinite(e->alpha_real))
         fprintf(f,
                 "By that fit the real clips' mouth motion (path/s) corresponds to alpha %.2f.\n\n",

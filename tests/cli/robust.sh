@@ -102,6 +102,14 @@ if [ $rc -ne 0 ] || ! grep -q "Not scored: noface (no face" "$tmp/ev/report.md" 
 else
   echo "ok: eval with a face-less clip: $(grep 'Not scored' "$tmp/ev/report.md")"
 fi
+# one alpha: no fit over alpha is printed as numbers (it was "nan"), and the
+# table runs unbroken from the header to the oracle row
+if grep -qi "nan" "$tmp/ev/report.md" ||
+   ! grep -A1 "^| real (held-out)" "$tmp/ev/report.md" | grep -q "^| oracle"; then
+  echo "FAIL: eval report with one alpha"; grep -n -i "nan\|^| real\|^| oracle" "$tmp/ev/report.md"; fail=1
+else
+  echo "ok: eval report with one alpha: $(grep '^Emphasis' "$tmp/ev/report.md")"
+fi
 expect_fail 1 "eval -o into a missing folder" "$EVS" eval -q "$tmp/M.evsm" "$data/video/bgahzn.mpg" \
   --labels "$tmp/L" -o "$tmp/out/no/such/dir"
 expect_fail 2 "eval of two clips named alike" "$EVS" eval -q "$tmp/M.evsm" "$tmp/noface.mp4" \
