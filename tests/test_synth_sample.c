@@ -36,17 +36,26 @@ static double rms(const EvsImage *a, const EvsImage *b, int m)
     return sqrt(s / n);
 }
 
-static void check_morph(void)
+/* a copy of frame 40 of a bundled GRID s1 clip: the mouth open, teeth
+ * showing */
+static EvsImage *open_mouth_frame(void)
 {
     const char *clip = evs_test_src("tests/data/grid_s1/video/bbaf2n.mpg");
     EvsVideoReader *rd = NULL;
-    EvsImage *f = NULL;
+    EvsImage *f = NULL, *copy = NULL;
     double pts;
     if (evs_video_open(&rd, clip, 0) < 0)
         EVS_SKIP("%s: %s", clip, evs_error_message());
-    /* frame 40: the mouth open, teeth showing */
     for (int k = 0; k <= 40; k++)
         EVS_CHECK(evs_video_read(rd, &f, &pts, EVS_PIX_RGB24) == 1);
+    EVS_CHECK(evs_image_copy(&copy, f) == 0);
+    evs_video_free(&rd);
+    return copy;
+}
+
+static void check_morph(void)
+{
+    EvsImage *f = open_mouth_frame();
     /* the mouth of a GRID s1 frame, 96 x 64 around (180, 205) */
     const int W = 96, H = 64, X = 132, Y = 170;
     struct {
@@ -92,7 +101,7 @@ static void check_morph(void)
         evs_image_free(&got), evs_image_free(&mix), evs_image_free(&again);
     }
     evs_morph_free(&mo);
-    evs_video_free(&rd);
+    evs_image_free(&f);
 }
 
 /* The registration step: a real mouth crop and its copy moved by a known
@@ -101,14 +110,7 @@ static void check_morph(void)
  * (evs_morph_move) brings it nearer the crop. */
 static void check_register(void)
 {
-    const char *clip = evs_test_src("tests/data/grid_s1/video/bbaf2n.mpg");
-    EvsVideoReader *rd = NULL;
-    EvsImage *f = NULL;
-    double pts;
-    if (evs_video_open(&rd, clip, 0) < 0)
-        EVS_SKIP("%s: %s", clip, evs_error_message());
-    for (int k = 0; k <= 40; k++)
-        EVS_CHECK(evs_video_read(rd, &f, &pts, EVS_PIX_RGB24) == 1);
+    EvsImage *f = open_mouth_frame();
     const int W = 96, H = 64, X = 132, Y = 170;
     const double shifts[][2] = {{0.6, -0.4}, {-1.3, 0.7}, {0.25, 1.8}};
     EvsImage *a = crop(f, X, Y, W, H), *b = NULL, *back = NULL, *ga = NULL, *gb = NULL, *mk = NULL;
@@ -155,7 +157,7 @@ static void check_register(void)
     evs_morph_free(&mo);
     evs_image_free(&a), evs_image_free(&b), evs_image_free(&back);
     evs_image_free(&ga), evs_image_free(&gb), evs_image_free(&mk);
-    evs_video_free(&rd);
+    evs_image_free(&f);
 }
 
 /* Largest |rendered - stored sample| over the regions and frames that show
