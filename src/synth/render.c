@@ -301,6 +301,14 @@ static int canon_off(const EvsRenderer *r, int p)
     return (int)((size_t)(p / W) * (r->bg->stride / sizeof(float)) + (size_t)(p % W) * 3);
 }
 
+/* The canonical point (u, v) that frame pixel (x, y) samples through the
+ * inverse warp; 0 when it falls outside the W x H canonical crop. */
+static int canon_point(double *u, double *v, const EvsWarp *inv, int x, int y, int W, int H)
+{
+    evs_warp_point(u, v, inv, x, y);
+    return !(*u < -0.5 || *v < -0.5 || *u > W - 0.5 || *v > H - 0.5);
+}
+
 static int build_paste(EvsRenderer *r)
 {
     const EvsModel *m = r->m;
@@ -324,8 +332,7 @@ static int build_paste(EvsRenderer *r)
     for (int y = 0; y < FH; y++)
         for (int x = 0; x < FW; x++) {
             double u, v;
-            evs_warp_point(&u, &v, &inv, x, y);
-            if (u < -0.5 || v < -0.5 || u > W - 0.5 || v > H - 0.5)
+            if (!canon_point(&u, &v, &inv, x, y, W, H))
                 continue;
             int idx[4], ci[PASTE_TAPS];
             float tw[4], cw[PASTE_TAPS], a = 0;
@@ -1103,8 +1110,7 @@ int evs_renderer_onto(EvsRenderer *self, EvsImage *frame, const EvsImage *canon,
         for (int y = by0; y <= by1; y++)
             for (int x = bx0; x <= bx1; x++) {
                 double u, v;
-                evs_warp_point(&u, &v, &inv, x, y);
-                if (u < -0.5 || v < -0.5 || u > W - 0.5 || v > H - 0.5)
+                if (!canon_point(&u, &v, &inv, x, y, W, H))
                     continue;
                 self->sc_has[(size_t)(y - by0) * bw + (x - bx0)] =
                     mask_at(al, u, v) >= 0.5f && x > 0 && y > 0 && x < frame->width - 1 &&
@@ -1142,8 +1148,7 @@ int evs_renderer_onto(EvsRenderer *self, EvsImage *frame, const EvsImage *canon,
     for (int y = by0; y <= by1; y++)
         for (int x = bx0; x <= bx1; x++) {
             double u, v;
-            evs_warp_point(&u, &v, &inv, x, y);
-            if (u < -0.5 || v < -0.5 || u > W - 0.5 || v > H - 0.5)
+            if (!canon_point(&u, &v, &inv, x, y, W, H))
                 continue;
             float a = mask_at(al, u, v);
             if (a <= 0)
