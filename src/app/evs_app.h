@@ -90,6 +90,10 @@ int evs_app_speech_method_parse(EvsSpeechMethod *out, const char *name);
  *  @return 0, or a negative code (no speech, transcript of other speech...). */
 int evs_app_speech_labels_new(EvsLabels **phones, const char *media,
                               const EvsSpeechLabelOpts *opts);
+/** The same from speech already decoded: mono @p pcm at EVS_ALIGN_RATE;
+ *  @p media names it in messages. */
+int evs_app_speech_labels_pcm_new(EvsLabels **phones, const float *pcm, int64_t n,
+                                  const char *media, const EvsSpeechLabelOpts *opts);
 
 /* ------------------------------------------- hold-out evaluation (eval_run.c) */
 /* `evs eval MODEL -o DIR VIDEO...`: register held-out clips of the

@@ -24,19 +24,28 @@ int evs_app_speech_method_parse(EvsSpeechMethod *out, const char *name)
 
 int evs_app_speech_labels_new(EvsLabels **phones, const char *media, const EvsSpeechLabelOpts *opts)
 {
+    float *pcm = NULL;
+    int64_t n = 0;
+    *phones = NULL;
+    int rc = evs_audio_load(&pcm, &n, media, EVS_ALIGN_RATE, 1);
+    if (rc >= 0)
+        rc = evs_app_speech_labels_pcm_new(phones, pcm, n, media, opts);
+    free(pcm);
+    return rc;
+}
+
+int evs_app_speech_labels_pcm_new(EvsLabels **phones, const float *pcm, int64_t n,
+                                  const char *media, const EvsSpeechLabelOpts *opts)
+{
     EvsSpeechLabelOpts def = {0};
     EvsRecogniser *rec = NULL;
     EvsAligner *al = NULL;
     EvsRecognition r = {0};
-    float *pcm = NULL;
-    int64_t n = 0;
-    int rc;
+    int rc = 0;
     *phones = NULL;
     if (!opts)
         opts = &def;
     double t0 = evs_seconds();
-    if ((rc = evs_audio_load(&pcm, &n, media, EVS_ALIGN_RATE, 1)) < 0)
-        goto end;
     /* By measurement (docs/EVALUATION.md): the speaker's own model alone
      * drives synthesis as well as recognition refined by it (same mouth
      * SSIM and trajectory correlation, viseme frames 1 point lower) at 40x
@@ -98,6 +107,5 @@ end:
     evs_recognition_clear(&r);
     evs_recogniser_free(&rec);
     evs_aligner_free(&al);
-    free(pcm);
     return rc;
 }

@@ -190,7 +190,17 @@ static int run_one(const EvsSynthOpts *o, const EvsModel *m, EvsSynth *s, double
                                  .method = o->speech,
                                  .avis = m->avis,
                                  .navis = m->navis};
-        if ((rc = evs_app_speech_labels_new(&lab, o->audio ? o->audio : o->onto, &so)) < 0)
+        /* decoded once at the muxing rate: all of it for the labels, then
+         * as much as the video lasts for the sound */
+        const char *src = o->audio ? o->audio : o->onto;
+        float *pcm16 = NULL;
+        int64_t n16 = 0;
+        if ((rc = evs_audio_load(&pcm, &npcm, src, pcm_rate, 1)) < 0 ||
+            (rc = evs_audio_resample_new(&pcm16, &n16, pcm, npcm, pcm_rate, EVS_ALIGN_RATE)) < 0)
+            goto end;
+        rc = evs_app_speech_labels_pcm_new(&lab, pcm16, n16, src, &so);
+        free(pcm16);
+        if (rc < 0)
             goto end;
         phones = lab;
     }
@@ -238,7 +248,12 @@ static int run_one(const EvsSynthOpts *o, const EvsModel *m, EvsSynth *s, double
     double lab_end = phones->n > 0 ? phones->v[phones->n - 1].end : 0;
     double span = o->onto ? nframes / fps : lab_end;
     int audio_cut = 0;
-    if (o->audio) {
+    if (pcm) {
+        /* as evs_audio_load_span keeps it: one second past the span */
+        int64_t keep = (int64_t)(span * pcm_rate) + pcm_rate;
+        if (span > 0 && npcm > keep)
+            npcm = keep, audio_cut = 1;
+    } else if (o->audio) {
         if ((rc = evs_audio_load_span(&pcm, &npcm, &audio_cut, o->audio, pcm_rate, 1, span)) < 0)
             goto end;
     } else if (o->pcm && o->pcm_samples > 0) {

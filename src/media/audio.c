@@ -253,6 +253,53 @@ end:
     return rc;
 }
 
+int evs_audio_resample_new(float **out, int64_t *nout, const float *pcm, int64_t n, int rate,
+                           int to_rate)
+{
+    SwrContext *swr = NULL;
+    PcmBuf b = {.channels = 1};
+    *out = NULL;
+    *nout = 0;
+    if (rate <= 0 || to_rate <= 0 || rate > 768000 || to_rate > 768000 || n < 0 || (n && !pcm))
+        return evs_fail(EVS_ERR_RANGE, "media", "bad resampling %d Hz to %d Hz", rate, to_rate);
+    AVChannelLayout mono = AV_CHANNEL_LAYOUT_MONO;
+    int rc = swr_alloc_set_opts2(&swr, &mono, AV_SAMPLE_FMT_FLT, to_rate, &mono, AV_SAMPLE_FMT_FLT,
+                                 rate, 0, NULL);
+    if (rc < 0 || (rc = swr_init(swr)) < 0) {
+        rc = evs__av_fail(EVS_ERR_UNSUPPORTED, rc, "audio", "cannot set up resampling");
+        goto end;
+    }
+    /* in pieces, so that the resampler's own buffer stays small */
+    for (int64_t at = 0; at < n; at += 1 << 16) {
+        int len = (int)(n - at < (1 << 16) ? n - at : 1 << 16);
+        int64_t room = swr_get_out_samples(swr, len);
+        if (room < 0 || (rc = pcm_reserve(&b, room + 16)) < 0) {
+            rc = room < 0 ? evs_fail(EVS_ERR_FORMAT, "media", "resampler error") : rc;
+            goto end;
+        }
+        const uint8_t *in = (const uint8_t *)(pcm + at);
+        uint8_t *o = (uint8_t *)(b.v + b.n);
+        int got = swr_convert(swr, &o, (int)(room + 16), &in, len);
+        if (got < 0) {
+            rc = evs_fail(EVS_ERR_FORMAT, "media", "resampler error");
+            goto end;
+        }
+        b.n += got;
+    }
+    if ((rc = resample(swr, &b, NULL)) < 0)
+        goto end;
+    if (!b.v && (rc = pcm_reserve(&b, 1)) < 0)
+        goto end;
+    *out = b.v;
+    *nout = b.n;
+    b.v = NULL;
+    rc = 0;
+end:
+    free(b.v);
+    swr_free(&swr);
+    return rc;
+}
+
 static void put16(uint8_t *p, unsigned v)
 {
     p[0] = (uint8_t)v;

@@ -95,6 +95,11 @@ int evs_audio_load(float **pcm, int64_t *nsamples, const char *path, int rate, i
  *  (0: all of it); *cut (or NULL) is set to 1 when the file goes on. */
 int evs_audio_load_span(float **pcm, int64_t *nsamples, int *cut, const char *path, int rate,
                         int channels, double max_seconds);
+/** Mono samples at @p rate resampled to @p to_rate (libswresample).
+ *  @param out receives malloc'ed samples (free()), NULL on failure
+ *  @return 0 or a negative code */
+int evs_audio_resample_new(float **out, int64_t *nout, const float *pcm, int64_t n, int rate,
+                           int to_rate);
 /** Write 16-bit PCM WAV atomically (samples clipped to [-1,1]).
  *  @param pcm interleaved, @p nsamples per channel
  *  @return 0 or a negative code (nothing left under @p path on failure) */

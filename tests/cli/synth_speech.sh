@@ -24,6 +24,20 @@ frames_of() { "$EVS" probe "$1" | awk '/^frames:/ {print $2}'; }
 "$EVS" synth -q "$tmp/m.evsm" --audio "$held" -o "$tmp/a2.mp4" 2> "$tmp/err" || die "synth again"
 "$EVS" frames -q "$tmp/a.mp4" -o "$tmp/fa" > /dev/null 2>&1 && "$EVS" frames -q "$tmp/a2.mp4" -o "$tmp/fb" > /dev/null 2>&1 \
   && { diff -rq "$tmp/fa" "$tmp/fb" > /dev/null || { echo "FAIL: two runs differ"; fail=1; }; }
+# The speech is decoded once: its file is opened as often as when the
+# labels are given and the speech is only muxed.
+if command -v strace > /dev/null; then
+  "$EVS" align -q "$held" --words "$data/align/sgwj4n.align" -o "$tmp/held.tsv" 2> "$tmp/err" || die "align"
+  strace -f -e trace=openat -o "$tmp/st_lab" "$EVS" synth -q "$tmp/m.evsm" "$tmp/held.tsv" --audio "$held" \
+    -o "$tmp/s1.mp4" 2> "$tmp/err" || die "synth LABELS --audio under strace"
+  strace -f -e trace=openat -o "$tmp/st_rec" "$EVS" synth -q "$tmp/m.evsm" --audio "$held" \
+    -o "$tmp/s2.mp4" 2> "$tmp/err" || die "synth --audio under strace"
+  n_lab=$(grep -c "\"$held\"" "$tmp/st_lab") n_rec=$(grep -c "\"$held\"" "$tmp/st_rec")
+  [ "$n_lab" -ge 1 ] && [ "$n_rec" = "$n_lab" ] ||
+    { echo "FAIL: the speech is opened $n_rec times to label and mux it, $n_lab to mux it"; fail=1; }
+else
+  echo "skip: no strace, so the single decode of the speech is not checked"
+fi
 
 # Rhubarb cues drive synthesis and label a build (through the A-H, X map).
 "$EVS" synth -q "$tmp/m.evsm" "$EVS_SRC/tests/data/labels/rhubarb_cues.tsv" -o "$tmp/r.mp4" 2> "$tmp/err" \
