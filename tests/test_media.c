@@ -351,6 +351,28 @@ static void test_wav(void)
     free(pcm);
 }
 
+/* A tone resampled in memory keeps its length and its phase. */
+static void test_resample(void)
+{
+    enum { N = 44100 };
+    float *pcm = malloc(sizeof(float) * N), *out = NULL;
+    for (int i = 0; i < N; i++)
+        pcm[i] = 0.5f * (float)sin(2 * M_PI * 1000.0 * i / 44100.0);
+    int64_t n = 0;
+    EVS_CHECK(evs_audio_resample_new(&out, &n, pcm, N, 44100, 16000) == 0);
+    EVS_CHECK_MSG(llabs(n - 16000) <= 2, "%lld samples", (long long)n);
+    double e = 0, p = 0;
+    for (int i = 1000; out && i < 15000 && i < n; i++) {
+        double want = 0.5 * sin(2 * M_PI * 1000.0 * i / 16000.0);
+        e += (out[i] - want) * (out[i] - want), p += want * want;
+    }
+    EVS_CHECK_MSG(e < 1e-4 * p, "error power %g of %g", e, p);
+    free(out);
+    EVS_CHECK(evs_audio_resample_new(&out, &n, pcm, N, 0, 16000) == EVS_ERR_RANGE && !out);
+    EVS_CHECK(evs_audio_resample_new(&out, &n, NULL, 10, 44100, 16000) == EVS_ERR_RANGE);
+    free(pcm);
+}
+
 static void test_grid(void)
 {
     const char *clip = evs_test_src("tests/data/grid_s1/video/bbaf2n.mpg");
@@ -536,6 +558,7 @@ int main(void)
     test_roundtrip();
     test_sequence();
     test_wav();
+    test_resample();
     test_grid();
     test_vfr();
     test_changed_rect();
