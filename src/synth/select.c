@@ -113,6 +113,8 @@ struct EvsSelector {
     const float *node_pose; /* yaw, pitch per node (borrowed), or NULL: no pose term */
     float *target;          /* yaw, pitch per phone */
     double pose_w;
+    double target_w;         /* weight of the typicality term, 0: none */
+    double *mu;              /* the pool's mean mouth vector */
     double *ev;              /* the candidates' E, for their median */
     double sum_e, sum_dpose; /* of the chosen units: E without the pose term, pose distance */
     EvsSelectCache *cache;
@@ -135,6 +137,7 @@ void evs_selector_free(EvsSelector **self)
     free(s->rk);
     free(s->target);
     free(s->ev);
+    free(s->mu);
     free(s);
     *self = NULL;
 }
@@ -209,6 +212,20 @@ int evs_selector_set_pose(EvsSelector *self, const float *node_pose, const float
     return 0;
 }
 
+int evs_selector_set_target(EvsSelector *self, double weight)
+{
+    if (self->next > 0)
+        return evs_fail(EVS_ERR_INVAL, "synth",
+                        "selection: the target term is set before the first phone");
+    if (!(weight >= 0))
+        return evs_fail(EVS_ERR_RANGE, "synth", "target weight %g is negative", weight);
+    if (weight > 0 && !self->mu &&
+        !(self->mu = malloc(sizeof(double) * (size_t)evs_geograph_dim(self->g))))
+        return evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
+    self->target_w = weight;
+    return 0;
+}
+
 void evs_selector_stats(const EvsSelector *self, double *mean_e, double *mean_dpose)
 {
     int n = self->next > 0 ? self->next : 1;
@@ -240,6 +257,33 @@ static void add_pose_term(EvsSelector *s, int i, int m)
         const float *p = s->node_pose + 2 * (size_t)s->rk[j].node;
         double dy = p[0] - t[0], dp = p[1] - t[1];
         s->rk[j].e += k * (dy * dy + dp * dp);
+    }
+}
+
+/* E(c) += w |x_c - mean of the pool|^beta, in the units of the joins (eq.
+ * 4's edge weights): the join cost alone prefers the units
+ * whose paths are shortest, which are the least articulated ones (a closed
+ * mouth in an open vowel); a unit far from what its context usually looks
+ * like is a worse guess of the unseen frame. */
+static void add_target_term(EvsSelector *s, const int *ci, int mi, int m)
+{
+    int dim = evs_geograph_dim(s->g);
+    double beta = evs_geograph_beta(s->g);
+    for (int d = 0; d < dim; d++)
+        s->mu[d] = 0.0;
+    for (int j = 0; j < mi; j++) {
+        const float *x = evs_geograph_point(s->g, ci[j]);
+        for (int d = 0; d < dim; d++)
+            s->mu[d] += x[d];
+    }
+    for (int d = 0; d < dim; d++)
+        s->mu[d] /= mi;
+    for (int j = 0; j < m; j++) {
+        const float *x = evs_geograph_point(s->g, s->rk[j].node);
+        double q = 0.0;
+        for (int d = 0; d < dim; d++)
+            q += (x[d] - s->mu[d]) * (x[d] - s->mu[d]);
+        s->rk[j].e += s->target_w * pow(q, 0.5 * beta);
     }
 }
 
@@ -315,6 +359,8 @@ int evs_selector_next(EvsSelector *self, int *unit, double *cost)
             continue;
         s->rk[m++] = (Ranked){vp[j] + vn[j], ci[j]};
     }
+    if (s->target_w > 0 && m > 1)
+        add_target_term(s, ci, mi, m);
     if (s->node_pose && s->pose_w > 0 && m > 1)
         add_pose_term(s, i, m);
     qsort(s->rk, (size_t)m, sizeof(Ranked), cmp_ranked);

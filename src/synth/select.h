@@ -82,6 +82,10 @@ int evs_selector_set_pose(EvsSelector *self, const float *node_pose, const float
                           double weight);
 /** Of the units chosen so far: their mean E without the pose term, and
  *  their mean distance to the target pose in degrees (NaN without one). */
+/* Adds a typicality term to each candidate's E: @p weight times its
+ * distance to the mean of its phone's candidate pool (0: none). */
+int evs_selector_set_target(EvsSelector *self, double weight);
+
 void evs_selector_stats(const EvsSelector *self, double *mean_e, double *mean_dpose);
 /** Choose the next phone's unit. @param unit node out @param cost its E, or NULL
  *  @return the phone's index, or a negative code (EVS_ERR_INVAL once all
