@@ -292,30 +292,34 @@ int main(void)
         evs_selector_free(&sel);
         evs_geograph_free(&g);
     }
-    /* the typicality term: phone 1's pool has one unit near its neighbours
+    /* typical units: phone 1's pool has one unit near its neighbours
      * (node 1, the shortest path: a mouth that hardly moves) and three
-     * like one another far from them; join costs alone take node 1, the
-     * term takes the pool's typical unit nearest the neighbours */
+     * like one another far from them (mean of the four: x 1.625). All
+     * ranked, alpha 0 takes node 1 and alpha 1 the farthest, node 4; the
+     * typical half (nodes 2, 3) gives node 2 at alpha 0 and node 3 at 1. */
     {
         float x[12] = {0, 0, 0.2f, 0, 2, 0, 2.1f, 0, 2.2f, 0, 0, 0.1f};
         int off[4] = {0, 1, 5, 6}, cand[6] = {0, 1, 2, 3, 4, 5}, cls[3] = {0, 1, 2}, out[3];
         EvsGeoGraph *g = NULL;
         EvsSelector *sel = NULL;
         EVS_CHECK(evs_geograph_new(&g, x, 2, 6, 2, NULL) == 0);
-        for (int k = 0; k < 3; k++) {
-            double w = k == 0 ? 0.0 : k == 1 ? 1.0 : 5.0;
-            EVS_CHECK(evs_selector_new(&sel, g, cls, 3, off, cand, 3, 0, NULL) == 0);
-            EVS_CHECK(evs_selector_set_target(sel, w) == 0);
+        const struct {
+            double frac, alpha;
+            int want;
+        } cases[] = {{1, 0, 1}, {1, 1, 4}, {0.5, 0, 2}, {0.5, 1, 3}, {0.75, 1, 4}, {0.01, 1, 3}};
+        for (int k = 0; k < (int)(sizeof(cases) / sizeof(cases[0])); k++) {
+            EVS_CHECK(evs_selector_new(&sel, g, cls, 3, off, cand, 3, cases[k].alpha, NULL) == 0);
+            EVS_CHECK(evs_selector_set_typical(sel, cases[k].frac) == 0);
             for (int i = 0; i < 3; i++)
                 EVS_CHECK(evs_selector_next(sel, &out[i], NULL) == i);
-            int want = w < 3 ? 1 : 2;
-            EVS_CHECK_MSG(out[1] == want, "target weight %g: got node %d, want %d", w, out[1],
-                          want);
-            EVS_CHECK(evs_selector_set_target(sel, w) == EVS_ERR_INVAL);
+            EVS_CHECK_MSG(out[1] == cases[k].want, "typical %g, alpha %g: got node %d, want %d",
+                          cases[k].frac, cases[k].alpha, out[1], cases[k].want);
+            EVS_CHECK(evs_selector_set_typical(sel, 0.5) == EVS_ERR_INVAL);
             evs_selector_free(&sel);
         }
         EVS_CHECK(evs_selector_new(&sel, g, cls, 3, off, cand, 3, 0, NULL) == 0);
-        EVS_CHECK(evs_selector_set_target(sel, -1) == EVS_ERR_RANGE);
+        EVS_CHECK(evs_selector_set_typical(sel, 0) == EVS_ERR_RANGE);
+        EVS_CHECK(evs_selector_set_typical(sel, 1.5) == EVS_ERR_RANGE);
         evs_selector_free(&sel);
         evs_geograph_free(&g);
     }

@@ -31,11 +31,12 @@ static int run(int argc, char **argv)
          1000, 0},
         {"no-pose", 0, EVS_OPT_FLAG, &o.no_pose, NULL, "ablation: no head-pose term in any system",
          0, 0, 0},
-        {"target-weight", 0, EVS_OPT_DOUBLE, &o.target_weight, "W",
-         "weight of the typicality term of unit selection in every system (default 3)", 0.001, 1000,
-         0},
-        {"no-target", 0, EVS_OPT_FLAG, &o.no_target, NULL,
-         "ablation: no typicality term in any system (join costs alone, as the paper)", 0, 0, 0},
+        {"typical", 0, EVS_OPT_DOUBLE, &o.typical, "F",
+         "fraction of each phone context's units, nearest its mean mouth, that every system's "
+         "selection ranks (default 0.25; 1: all)",
+         0.01, 1, 0},
+        {"no-typical", 0, EVS_OPT_FLAG, &o.no_typical, NULL,
+         "ablation: every system ranks all units of the phone context, as the paper", 0, 0, 0},
         {NULL, 0, 0, NULL, NULL, NULL, 0, 0, 0},
     };
     const EvsCommandSpec spec = {"eval",

@@ -28,7 +28,7 @@ static int run(int argc, char **argv)
     const char *voice = "en", *out = NULL, *wav = NULL, *format = NULL, *frames = NULL,
                *labels_out = NULL;
     double alpha = EVS_SYNTH_ALPHA_DEFAULT, fps = 0;
-    int still = 0, no_pose = 0, no_target = 0;
+    int still = 0, no_pose = 0, no_typical = 0;
     EvsOption opts[] = {
         {"voice", 0, EVS_OPT_STRING, &voice, "NAME",
          "espeak-ng voice: es (Castilian), en, en-us, ...", 0, 0, 0},
@@ -46,8 +46,8 @@ static int run(int argc, char **argv)
          "with MODEL: also write the TTS phone labels", 0, 0, 0},
         {"no-pose", 0, EVS_OPT_FLAG, &no_pose, NULL,
          "with MODEL: ablation: select units without regard to head pose", 0, 0, 0},
-        {"no-target", 0, EVS_OPT_FLAG, &no_target, NULL,
-         "with MODEL: ablation: select units by join costs alone, as the paper", 0, 0, 0},
+        {"no-typical", 0, EVS_OPT_FLAG, &no_typical, NULL,
+         "with MODEL: ablation: rank every unit of the phone context, as the paper", 0, 0, 0},
         {"still", 0, EVS_OPT_FLAG, &still, NULL,
          "with MODEL: one still frame with the face pasted, not the model's moving carrier", 0, 0,
          0},
@@ -101,7 +101,7 @@ static int run(int argc, char **argv)
         o.fps = fps;
         o.params.still = still;
         o.params.no_pose = no_pose;
-        o.params.no_target = no_target;
+        o.params.no_typical = no_typical;
         if ((rc = evs_app_synth_run(&o)) < 0)
             goto end;
         evs_info("say: %s, voice %s, %d phones, %.3f s, alpha %.2f -> %s\n", pos[0], voice, lab->n,

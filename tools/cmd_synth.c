@@ -164,12 +164,12 @@ static int run(int argc, char **argv)
          "weight of the head-pose term of unit selection: 5 degrees off the target pose costs W "
          "times a typical join (default 0.5)",
          0.001, 1000, 0},
-        {"target-weight", 0, EVS_OPT_DOUBLE, &sp->target_weight, "W",
-         "weight of the typicality term of unit selection: a unit costs W times its distance to "
-         "the mean mouth of its phone context (default 3)",
-         0.001, 1000, 0},
-        {"no-target", 0, EVS_OPT_FLAG, &sp->no_target, NULL,
-         "ablation: select units by join costs alone, as the paper", 0, 0, 0},
+        {"typical", 0, EVS_OPT_DOUBLE, &sp->typical, "F",
+         "unit selection ranks the fraction F of each phone context's units nearest its mean "
+         "mouth (default 0.25; 1: all)",
+         0.01, 1, 0},
+        {"no-typical", 0, EVS_OPT_FLAG, &sp->no_typical, NULL,
+         "ablation: rank every unit of the phone context, as the paper", 0, 0, 0},
         {"no-pose", 0, EVS_OPT_FLAG, &sp->no_pose, NULL,
          "ablation: select units without regard to head pose", 0, 0, 0},
         {"still", 0, EVS_OPT_FLAG, &sp->still, NULL,

@@ -527,7 +527,7 @@ static int sys_make(Ctx *x, int sys)
         return 0;
     evs_synth_params_default(&p);
     p.pose_weight = x->o->pose_weight, p.no_pose = x->o->no_pose;
-    p.target_weight = x->o->target_weight, p.no_target = x->o->no_target;
+    p.typical = x->o->typical, p.no_typical = x->o->no_typical;
     switch (sys - x->o->nalphas) {
     case SYS_VWS:
         p.no_selection = 1;
@@ -1295,7 +1295,7 @@ static int ctx_init(Ctx *x, const EvsModel *m, const EvsEvalOpts *o)
      * scored (sys_make) */
     evs_synth_params_default(&p);
     p.pose_weight = o->pose_weight, p.no_pose = o->no_pose;
-    p.target_weight = o->target_weight, p.no_target = o->no_target;
+    p.typical = o->typical, p.no_typical = o->no_typical;
     if ((rc = evs_synth_new(&x->full, m, &p)) < 0)
         return rc;
     size_t nt = (size_t)x->K * m->nframes;

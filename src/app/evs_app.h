@@ -109,14 +109,14 @@ typedef struct EvsEvalOpts {
     const char *outdir; /* report directory (created; files written atomically) */
     int nalphas;        /* emphasis values of the full method */
     double alphas[EVS_EVAL_MAX_ALPHAS];
-    int mismatches;       /* other sentences' labels per clip for lip-sync (default 1) */
-    double max_residual;  /* registration check: largest RMS texture residual
-                             off the model's bases, [0,1] units (default 0.045) */
-    double pose_weight;   /* every system's head-pose selection weight (<= 0:
-                             EVS_SYNTH_POSE_WEIGHT) */
-    int no_pose;          /* 1: no head-pose term in any system (ablation) */
-    double target_weight; /* every system's typicality weight (<= 0: default) */
-    int no_target;        /* 1: no typicality term in any system (ablation) */
+    int mismatches;      /* other sentences' labels per clip for lip-sync (default 1) */
+    double max_residual; /* registration check: largest RMS texture residual
+                            off the model's bases, [0,1] units (default 0.045) */
+    double pose_weight;  /* every system's head-pose selection weight (<= 0:
+                            EVS_SYNTH_POSE_WEIGHT) */
+    int no_pose;         /* 1: no head-pose term in any system (ablation) */
+    double typical;      /* every system's typical fraction (<= 0: default) */
+    int no_typical;      /* 1: every unit of the pool in every system (ablation) */
 } EvsEvalOpts;
 
 /** Defaults: alphas {0, .2, .5, .8, 1}, 1 mismatch, max_residual 0.045. @param o out. */

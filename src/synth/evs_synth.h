@@ -55,10 +55,11 @@
  * (the carrier's or the --onto frame's at the phone's centre) costs this
  * times the phone's median join cost (docs/SYNTHESIS.md, "Pose"). */
 #define EVS_SYNTH_POSE_WEIGHT 0.5
-/* Weight of the typicality term of unit selection: a candidate costs this
- * times its distance to the mean mouth of its phone's candidate pool, in
- * the units of the join costs (docs/SYNTHESIS.md, "Typicality"). */
-#define EVS_SYNTH_TARGET_WEIGHT 3.0
+/* Fraction of each phone's candidate pool, nearest the pool's mean mouth,
+ * that unit selection ranks by the alpha order statistic: join costs alone
+ * take the least articulated units (docs/SYNTHESIS.md, "Typical units";
+ * chosen on tuning clips apart from the held-out ones). */
+#define EVS_SYNTH_TYPICAL 0.25
 /* Labels longer than this are refused rather than rendered for hours. */
 #define EVS_SYNTH_MAX_SECONDS 3600.0
 
@@ -159,37 +160,37 @@ void evs_renderer_free(EvsRenderer **self);
 /* ------------------------------------------------ synthesis (pipeline.c) */
 
 typedef struct EvsSynthParams {
-    double beta;          /* eq. 4 exponent (<= 0: 2) */
-    int knn;              /* < 0: auto (complete graph up to EVS_SYNTH_DENSE_MAX
-                             frames, else EVS_SYNTH_KNN candidates); 0: complete
-                             graph; k > 0: k-NN candidates */
-    int no_gabriel;       /* 1: keep every k-NN edge (no Gabriel pruning) */
-    int no_groups;        /* 1: no links to the nearest frame of every other clip */
-    int keep_outliers;    /* 1: keep frames whose mouth vector is a gross outlier */
-    int raw_appearance;   /* 1: no per-recording appearance normalisation
-                             (ablation; the paper's single-session setting) */
-    int no_context;       /* 1: every unit of the class is a candidate (the
-                             paper's II-D; ablation) */
-    int ctx_min;          /* units a context pool needs before it is used
-                             (<= 0: EVS_SYNTH_CTX_MIN) */
-    int no_selection;     /* one fixed unit per viseme class (VWS baseline) */
-    int linear;           /* straight-line interpolation (ablation) */
-    int no_blend;         /* binary region masks (PWB baseline) */
-    int no_table;         /* 1: Dijkstra per query, no unit-pair table (same
-                             selection; for tests and benchmarks) */
-    int still;            /* 1: full frames are one still source frame with the
-                             face pasted (no carrier head motion) */
-    int feather_paste;    /* 1: paste the mouth with its feathered mask only, not
-                             in the gradient domain (ablation) */
-    int eigen_render;     /* 1: draw regions from the eigenspace, t = U c + m
-                             (the paper's II-B rendering; ablation), not from
-                             the model's real samples */
-    double pose_weight;   /* weight of the head-pose term of selection (<= 0:
-                             EVS_SYNTH_POSE_WEIGHT) */
-    int no_pose;          /* 1: no head-pose term (ablation) */
-    double target_weight; /* weight of the typicality term of selection (<= 0:
-                             EVS_SYNTH_TARGET_WEIGHT) */
-    int no_target;        /* 1: join costs alone, as the paper (ablation) */
+    double beta;        /* eq. 4 exponent (<= 0: 2) */
+    int knn;            /* < 0: auto (complete graph up to EVS_SYNTH_DENSE_MAX
+                           frames, else EVS_SYNTH_KNN candidates); 0: complete
+                           graph; k > 0: k-NN candidates */
+    int no_gabriel;     /* 1: keep every k-NN edge (no Gabriel pruning) */
+    int no_groups;      /* 1: no links to the nearest frame of every other clip */
+    int keep_outliers;  /* 1: keep frames whose mouth vector is a gross outlier */
+    int raw_appearance; /* 1: no per-recording appearance normalisation
+                           (ablation; the paper's single-session setting) */
+    int no_context;     /* 1: every unit of the class is a candidate (the
+                           paper's II-D; ablation) */
+    int ctx_min;        /* units a context pool needs before it is used
+                           (<= 0: EVS_SYNTH_CTX_MIN) */
+    int no_selection;   /* one fixed unit per viseme class (VWS baseline) */
+    int linear;         /* straight-line interpolation (ablation) */
+    int no_blend;       /* binary region masks (PWB baseline) */
+    int no_table;       /* 1: Dijkstra per query, no unit-pair table (same
+                           selection; for tests and benchmarks) */
+    int still;          /* 1: full frames are one still source frame with the
+                           face pasted (no carrier head motion) */
+    int feather_paste;  /* 1: paste the mouth with its feathered mask only, not
+                           in the gradient domain (ablation) */
+    int eigen_render;   /* 1: draw regions from the eigenspace, t = U c + m
+                           (the paper's II-B rendering; ablation), not from
+                           the model's real samples */
+    double pose_weight; /* weight of the head-pose term of selection (<= 0:
+                           EVS_SYNTH_POSE_WEIGHT) */
+    int no_pose;        /* 1: no head-pose term (ablation) */
+    double typical;     /* fraction of each candidate pool kept as its typical
+                           units (<= 0: EVS_SYNTH_TYPICAL; 1: all) */
+    int no_typical;     /* 1: every unit of the pool, as the paper (ablation) */
 } EvsSynthParams;
 
 /** Defaults: beta 2, auto graph, full method. @param p out. */

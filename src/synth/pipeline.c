@@ -1044,10 +1044,9 @@ int evs_synth_plan_stream_new(EvsSynth *self, EvsSynthPlan **out, const EvsLabel
         if ((rc = choose_pools(self, phones, p->cls, st->pool)) < 0 ||
             (rc = evs_selector_new(&st->sel, self->g, st->pool, n, self->pool_off, self->pool_nodes,
                                    self->npools, alpha, self->cache)) < 0 ||
-            (rc = evs_selector_set_target(st->sel, self->p.no_target ? 0.0
-                                                   : self->p.target_weight > 0
-                                                       ? self->p.target_weight
-                                                       : EVS_SYNTH_TARGET_WEIGHT)) < 0)
+            (rc = evs_selector_set_typical(st->sel, self->p.no_typical    ? 1.0
+                                                    : self->p.typical > 0 ? self->p.typical
+                                                                          : EVS_SYNTH_TYPICAL)) < 0)
             goto end;
     }
     for (int r = 0; r < m->nregions; r++)

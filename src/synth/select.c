@@ -113,8 +113,9 @@ struct EvsSelector {
     const float *node_pose; /* yaw, pitch per node (borrowed), or NULL: no pose term */
     float *target;          /* yaw, pitch per phone */
     double pose_w;
-    double target_w;         /* weight of the typicality term, 0: none */
+    double typical;          /* fraction of a pool kept as its typical units (1: all) */
     double *mu;              /* the pool's mean mouth vector */
+    double *q;               /* the candidates' distances to it, and their sort */
     double *ev;              /* the candidates' E, for their median */
     double sum_e, sum_dpose; /* of the chosen units: E without the pose term, pose distance */
     EvsSelectCache *cache;
@@ -138,6 +139,7 @@ void evs_selector_free(EvsSelector **self)
     free(s->target);
     free(s->ev);
     free(s->mu);
+    free(s->q);
     free(s);
     *self = NULL;
 }
@@ -212,17 +214,24 @@ int evs_selector_set_pose(EvsSelector *self, const float *node_pose, const float
     return 0;
 }
 
-int evs_selector_set_target(EvsSelector *self, double weight)
+int evs_selector_set_typical(EvsSelector *self, double fraction)
 {
     if (self->next > 0)
         return evs_fail(EVS_ERR_INVAL, "synth",
-                        "selection: the target term is set before the first phone");
-    if (!(weight >= 0))
-        return evs_fail(EVS_ERR_RANGE, "synth", "target weight %g is negative", weight);
-    if (weight > 0 && !self->mu &&
-        !(self->mu = malloc(sizeof(double) * (size_t)evs_geograph_dim(self->g))))
+                        "selection: the typical fraction is set before the first phone");
+    if (!(fraction > 0 && fraction <= 1))
+        return evs_fail(EVS_ERR_RANGE, "synth", "typical fraction %g is outside (0, 1]", fraction);
+    self->typical = fraction;
+    if (fraction >= 1)
+        return 0;
+    int maxc = 0;
+    for (int c = 0; c < self->nclasses; c++) {
+        int m = self->cand_off[c + 1] - self->cand_off[c];
+        maxc = m > maxc ? m : maxc;
+    }
+    if ((!self->mu && !(self->mu = malloc(sizeof(double) * (size_t)evs_geograph_dim(self->g)))) ||
+        (!self->q && !(self->q = malloc(sizeof(double) * 2 * (size_t)(maxc + 1)))))
         return evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
-    self->target_w = weight;
     return 0;
 }
 
@@ -260,15 +269,18 @@ static void add_pose_term(EvsSelector *s, int i, int m)
     }
 }
 
-/* E(c) += w |x_c - mean of the pool|^beta, in the units of the joins (eq.
- * 4's edge weights): the join cost alone prefers the units
- * whose paths are shortest, which are the least articulated ones (a closed
- * mouth in an open vowel); a unit far from what its context usually looks
- * like is a worse guess of the unseen frame. */
-static void add_target_term(EvsSelector *s, const int *ci, int mi, int m)
+/* Keeps of the m ranked candidates the ceil(typical m) (at least 2) nearest
+ * the mean mouth of the phone's pool (its mi units ci), and returns their
+ * count. Join costs alone take the units whose paths are shortest, which
+ * are the least articulated ones (a closed mouth in an open vowel); a unit
+ * far from what its context usually looks like is a worse guess of the
+ * unseen frame. A filter rather than a cost added to E, so that emphasis
+ * still ranks by the paper's E alone: alpha 1 takes the longest path among
+ * typical units, not the least typical unit. */
+static int keep_typical(EvsSelector *s, const int *ci, int mi, int m)
 {
     int dim = evs_geograph_dim(s->g);
-    double beta = evs_geograph_beta(s->g);
+    double *dist = s->q, *sorted = s->q + m;
     for (int d = 0; d < dim; d++)
         s->mu[d] = 0.0;
     for (int j = 0; j < mi; j++) {
@@ -283,8 +295,17 @@ static void add_target_term(EvsSelector *s, const int *ci, int mi, int m)
         double q = 0.0;
         for (int d = 0; d < dim; d++)
             q += (x[d] - s->mu[d]) * (x[d] - s->mu[d]);
-        s->rk[j].e += s->target_w * pow(q, 0.5 * beta);
+        dist[j] = sorted[j] = q;
     }
+    int keep = (int)ceil(s->typical * m);
+    keep = keep < 2 ? 2 : keep > m ? m : keep;
+    qsort(sorted, (size_t)m, sizeof(double), cmp_double);
+    double limit = sorted[keep - 1];
+    int n = 0;
+    for (int j = 0; j < m && n < keep; j++)
+        if (dist[j] <= limit)
+            s->rk[n++] = s->rk[j];
+    return n;
 }
 
 int evs_selector_next(EvsSelector *self, int *unit, double *cost)
@@ -359,8 +380,8 @@ int evs_selector_next(EvsSelector *self, int *unit, double *cost)
             continue;
         s->rk[m++] = (Ranked){vp[j] + vn[j], ci[j]};
     }
-    if (s->target_w > 0 && m > 1)
-        add_target_term(s, ci, mi, m);
+    if (s->typical > 0 && s->typical < 1 && m > 2)
+        m = keep_typical(s, ci, mi, m);
     if (s->node_pose && s->pose_w > 0 && m > 1)
         add_pose_term(s, i, m);
     qsort(s->rk, (size_t)m, sizeof(Ranked), cmp_ranked);

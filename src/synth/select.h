@@ -82,9 +82,10 @@ int evs_selector_set_pose(EvsSelector *self, const float *node_pose, const float
                           double weight);
 /** Of the units chosen so far: their mean E without the pose term, and
  *  their mean distance to the target pose in degrees (NaN without one). */
-/* Adds a typicality term to each candidate's E: @p weight times its
- * distance to the mean of its phone's candidate pool (0: none). */
-int evs_selector_set_target(EvsSelector *self, double weight);
+/* Restricts each phone's candidates to the fraction @p fraction (in (0, 1];
+ * 1: all, the paper's set) of its pool's units nearest the pool's mean
+ * mouth, at least 2, before the alpha order statistic of E is taken. */
+int evs_selector_set_typical(EvsSelector *self, double fraction);
 
 void evs_selector_stats(const EvsSelector *self, double *mean_e, double *mean_dpose);
 /** Choose the next phone's unit. @param unit node out @param cost its E, or NULL
