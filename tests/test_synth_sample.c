@@ -104,6 +104,36 @@ static void check_morph(void)
     evs_image_free(&f);
 }
 
+/* evs_morph_moved from kept flows equals the morph made afresh (no keys):
+ * the moves that feed the flow are skipped on a hit, and a sample of blend
+ * weight 0 is not warped, neither of which may change a pixel. */
+static void check_morph_kept(void)
+{
+    EvsImage *f = open_mouth_frame();
+    const int W = 96, H = 64, X = 132, Y = 170;
+    const double Aa[6] = {1, 0, 0.4, 0, 1, -0.3}, Ab[6] = {1, 0, -0.7, 0, 1, 0.6};
+    EvsImage *a = crop(f, X, Y, W, H), *b = crop(f, X - 3, Y - 2, W, H);
+    EvsImage *kept = NULL, *fresh = NULL;
+    EvsMorph *mo = NULL, *m2 = NULL;
+    EVS_CHECK(evs_morph_new(&mo, W, H) == 0 && evs_morph_new(&m2, W, H) == 0);
+    EVS_CHECK(evs_image_alloc(&kept, W, H, EVS_PIX_RGBF) == 0 &&
+              evs_image_alloc(&fresh, W, H, EVS_PIX_RGBF) == 0);
+    /* 0.2 and 0.9: one sample alone; 0.48: both mixed */
+    const float ts[] = {0.2f, 0.48f, 0.9f, 0.48f};
+    for (int i = 0; mo && m2 && i < 4; i++) {
+        EVS_CHECK(evs_morph_moved(mo, kept, a, b, Aa, Ab, ts[i], 7, 8) == 0);
+        EVS_CHECK(evs_morph_moved(m2, fresh, a, b, Aa, Ab, ts[i], -1, -1) == 0);
+        EVS_CHECK_MSG(rms(kept, fresh, 0) == 0, "t %.2f: kept flows differ by %g", ts[i],
+                      rms(kept, fresh, 0));
+        /* and the maps matter: the unmoved pair morphs elsewhere */
+        EVS_CHECK(evs_morph_moved(m2, fresh, a, b, NULL, NULL, ts[i], -1, -1) == 0);
+        EVS_CHECK(rms(kept, fresh, 2) > 1e-3);
+    }
+    evs_morph_free(&mo), evs_morph_free(&m2);
+    evs_image_free(&a), evs_image_free(&b), evs_image_free(&kept), evs_image_free(&fresh);
+    evs_image_free(&f);
+}
+
 /* The registration step: a real mouth crop and its copy moved by a known
  * sub-pixel shift (bicubic) are aligned by evs_image_align on a mask
  * within 0.05 px, and moving the copy back by the map found
@@ -210,6 +240,7 @@ static double correction_change(int nclips, int clip, int *count)
 int main(void)
 {
     check_morph();
+    check_morph_kept();
     check_register();
     int n1, n2;
     double one = correction_change(1, -1, &n1);

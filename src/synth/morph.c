@@ -13,7 +13,11 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define PAIR_SLOTS 4
+/* Flows kept, least recently used going: a sentence's mouth path visits a
+ * few dozen pairs, and a repeated phrase visits them again (a 30-s run of
+ * one 3-s sentence ten times: 189 pairs for 750 frames). A slot's images
+ * are made on first use, so a region that never morphs costs nothing. */
+#define PAIR_SLOTS 64
 
 typedef struct Pair {
     int64_t ka, kb;
@@ -68,15 +72,8 @@ int evs_morph_new(EvsMorph **out, int width, int height)
         (rc = evs_image_alloc(&m->pa, width, height, EVS_PIX_RGBF)) < 0 ||
         (rc = evs_image_alloc(&m->pb, width, height, EVS_PIX_RGBF)) < 0)
         goto fail;
-    for (int k = 0; k < PAIR_SLOTS; k++) {
-        Pair *p = &m->pair[k];
-        p->ka = p->kb = -1;
-        if ((rc = evs_image_alloc(&p->fx01, width, height, EVS_PIX_GRAYF)) < 0 ||
-            (rc = evs_image_alloc(&p->fy01, width, height, EVS_PIX_GRAYF)) < 0 ||
-            (rc = evs_image_alloc(&p->fx10, width, height, EVS_PIX_GRAYF)) < 0 ||
-            (rc = evs_image_alloc(&p->fy10, width, height, EVS_PIX_GRAYF)) < 0)
-            goto fail;
-    }
+    for (int k = 0; k < PAIR_SLOTS; k++)
+        m->pair[k].ka = m->pair[k].kb = -1;
     *out = m;
     return 0;
 fail:
@@ -118,9 +115,11 @@ int evs_morph_move(EvsMorph *self, EvsImage *out, const EvsImage *src, const dou
     return evs_image_remap(out, src, m->mx, m->my);
 }
 
-/* The flows of pair (ka, kb), computed when not kept (keys < 0: never kept). */
-static int pair_flows(EvsMorph *m, Pair **out, const EvsImage *a, const EvsImage *b, int64_t ka,
-                      int64_t kb)
+/* The flows of pair (ka, kb) (keys < 0: never kept), computed when not
+ * kept between a and b, each first moved by its map (NULL: as it is): the
+ * moves are made only for a flow that is computed. */
+static int pair_flows(EvsMorph *m, Pair **out, const EvsImage *a, const EvsImage *b,
+                      const double *Aa, const double *Ab, int64_t ka, int64_t kb)
 {
     Pair *p = NULL;
     m->clock++;
@@ -137,8 +136,16 @@ static int pair_flows(EvsMorph *m, Pair **out, const EvsImage *a, const EvsImage
         if (m->pair[k].used < p->used)
             p = &m->pair[k];
     p->ka = p->kb = -1;
-    int rc;
-    if ((rc = evs_image_to_gray(m->ga, a)) < 0 || (rc = evs_image_to_gray(m->gb, b)) < 0 ||
+    int rc, W = m->w, H = m->h;
+    if (!p->fx01 && ((rc = evs_image_alloc(&p->fx01, W, H, EVS_PIX_GRAYF)) < 0 ||
+                     (rc = evs_image_alloc(&p->fy01, W, H, EVS_PIX_GRAYF)) < 0 ||
+                     (rc = evs_image_alloc(&p->fx10, W, H, EVS_PIX_GRAYF)) < 0 ||
+                     (rc = evs_image_alloc(&p->fy10, W, H, EVS_PIX_GRAYF)) < 0))
+        return rc;
+    if ((Aa && (rc = evs_morph_move(m, m->pa, a, Aa)) < 0) ||
+        (Ab && (rc = evs_morph_move(m, m->pb, b, Ab)) < 0) ||
+        (rc = evs_image_to_gray(m->ga, Aa ? m->pa : a)) < 0 ||
+        (rc = evs_image_to_gray(m->gb, Ab ? m->pb : b)) < 0 ||
         (rc = evs_image_flow(p->fx01, p->fy01, m->ga, m->gb)) < 0 ||
         (rc = evs_image_flow(p->fx10, p->fy10, m->gb, m->ga)) < 0)
         return rc;
@@ -171,13 +178,19 @@ int evs_morph_moved(EvsMorph *self, EvsImage *out, const EvsImage *a, const EvsI
     /* the flow is between the moved samples; the warps below go back to
      * the unmoved ones through the affine, so each pixel is resampled once */
     Pair *p;
-    if ((Aa && (rc = evs_morph_move(m, m->pa, a, Aa)) < 0) ||
-        (Ab && (rc = evs_morph_move(m, m->pb, b, Ab)) < 0) ||
-        (rc = pair_flows(m, &p, Aa ? m->pa : a, Ab ? m->pb : b, ka, kb)) < 0)
+    if ((rc = pair_flows(m, &p, a, b, Aa, Ab, ka, kb)) < 0)
         return rc;
+    /* both are warped to time t; the blend leans on the nearer sample and
+     * mixes the two only around the middle, since whatever the flow gets
+     * wrong shows as softness where they mix */
+    float wb = 0.5f + EVS_MORPH_BLEND_SLOPE * (t - 0.5f);
+    wb = wb < 0 ? 0 : wb > 1 ? 1 : wb;
     float c00 = -(1 - t) * t, c01 = t * t;             /* F_t0 */
     float c10 = (1 - t) * (1 - t), c11 = -t * (1 - t); /* F_t1 */
     for (int pass = 0; pass < 2; pass++) {
+        /* a sample of weight 0 is not warped (most frames show one alone) */
+        if (pass ? wb == 0 : wb == 1)
+            continue;
         float u = pass ? c10 : c00, v = pass ? c11 : c01;
         for (int y = 0; y < H; y++) {
             const float *ax = (const float *)EVS_IMG_ROW(p->fx01, y);
@@ -198,17 +211,16 @@ int evs_morph_moved(EvsMorph *self, EvsImage *out, const EvsImage *a, const EvsI
         if ((rc = evs_image_remap(pass ? m->wb : m->wa, pass ? b : a, m->mx, m->my)) < 0)
             return rc;
     }
-    /* both are warped to time t; the blend leans on the nearer sample and
-     * mixes the two only around the middle, since whatever the flow gets
-     * wrong shows as softness where they mix */
-    float wb = 0.5f + EVS_MORPH_BLEND_SLOPE * (t - 0.5f);
-    wb = wb < 0 ? 0 : wb > 1 ? 1 : wb;
     for (int y = 0; y < H; y++) {
         const float *pa = (const float *)EVS_IMG_ROW(m->wa, y);
         const float *pb = (const float *)EVS_IMG_ROW(m->wb, y);
         float *o = (float *)EVS_IMG_ROW(out, y);
-        for (int x = 0; x < 3 * W; x++)
-            o[x] = (1 - wb) * pa[x] + wb * pb[x];
+        /* one sample alone: its warp as it is (what the blend gives) */
+        if (wb == 0 || wb == 1)
+            memcpy(o, wb == 0 ? pa : pb, sizeof(float) * 3 * W);
+        else
+            for (int x = 0; x < 3 * W; x++)
+                o[x] = (1 - wb) * pa[x] + wb * pb[x];
     }
     return 0;
 }

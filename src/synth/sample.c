@@ -10,12 +10,15 @@
 
 #include "morph.h"
 
-/* Decoded samples kept, as float images (0.37 MB each at 170 x 180): the
- * upper face replays a run of real frames (75 in a GRID clip) over and over.
- * Least recently used goes: direct-mapped by frame number, the mouth's
- * samples kept evicting the walk's, and a 30-s synthesis decoded about one
- * sample per output frame (750), 8 % of its CPU. */
-#define FRAME_SLOTS 128
+/* Decoded samples kept, as RGB24 (93 kB each at 170 x 180; a region
+ * converts only its own pixels to float): the upper face replays a run of
+ * real frames (75 in a GRID clip) over and over, and a sentence's mouth
+ * visits a few dozen more. Least recently used goes: direct-mapped by frame
+ * number, the mouth's samples kept evicting the walk's; and 128 slots were
+ * fewer than the walk and the mouth of one repeated 3-s sentence together,
+ * so LRU evicted each frame just before its next use (696 decodes for 750
+ * output frames, 213 mouth and 75 walk frames in all). */
+#define FRAME_SLOTS 512
 /* Room around a region's support for the flow to see the lip edges. */
 #define BOX_MARGIN 6
 /* Smoothing of the appearance correction, in face-box widths (2.8 px on
@@ -49,8 +52,7 @@ struct EvsSampleRenderer {
     const EvsModel *m;
     const float *const *off;
     RegionState *rs;
-    EvsImage *rgb; /* decode scratch */
-    EvsImage *frame[FRAME_SLOTS];
+    EvsImage *frame[FRAME_SLOTS]; /* RGB24 */
     int key[FRAME_SLOTS];
     unsigned used[FRAME_SLOTS], clock; /* last use of each slot */
     unsigned look;
@@ -77,7 +79,6 @@ void evs_sample_renderer_free(EvsSampleRenderer **self)
         free(q->made);
     }
     free(s->rs);
-    evs_image_free(&s->rgb);
     for (int k = 0; k < FRAME_SLOTS; k++)
         evs_image_free(&s->frame[k]);
     evs_image_free(&s->acc);
@@ -138,15 +139,11 @@ int evs_sample_renderer_new(EvsSampleRenderer **out, const EvsModel *m, const fl
             goto end;
         }
     }
-    if ((rc = evs_image_alloc(&s->rgb, W, H, EVS_PIX_RGB24)) < 0 ||
-        (rc = evs_image_alloc(&s->acc, W, H, EVS_PIX_RGBF)) < 0 ||
+    if ((rc = evs_image_alloc(&s->acc, W, H, EVS_PIX_RGBF)) < 0 ||
         (rc = evs_image_alloc(&s->wt, W, H, EVS_PIX_GRAYF)) < 0)
         goto end;
-    for (int k = 0; k < FRAME_SLOTS; k++) {
-        s->key[k] = -1;
-        if ((rc = evs_image_alloc(&s->frame[k], W, H, EVS_PIX_RGBF)) < 0)
-            goto end;
-    }
+    for (int k = 0; k < FRAME_SLOTS; k++)
+        s->key[k] = -1; /* the images are made on first use */
     if (!(s->d = malloc(sizeof(float) * (size_t)maxrank * 2 + 4096)) ||
         !(s->ta = malloc(sizeof(float) * (size_t)maxdim)) ||
         !(s->tc = malloc(sizeof(float) * (size_t)maxdim))) {
@@ -160,7 +157,7 @@ end:
     return rc;
 }
 
-/* Model frame @p n as a float image (cached). */
+/* Model frame @p n, RGB24 (cached). */
 static int sample_frame(EvsSampleRenderer *s, const EvsImage **out, int n)
 {
     int slot = 0, rc;
@@ -172,29 +169,45 @@ static int sample_frame(EvsSampleRenderer *s, const EvsImage **out, int n)
         if (s->used[k] < s->used[slot])
             slot = k;
     }
-    EvsImage *f = s->frame[slot];
     s->used[slot] = ++s->clock;
     if (s->key[slot] != n) {
         s->key[slot] = -1;
-        if ((rc = evs_samples_read(s->m->samples, s->rgb, n)) < 0)
+        if (!s->frame[slot] &&
+            (rc = evs_image_alloc(&s->frame[slot], s->m->width, s->m->height, EVS_PIX_RGB24)) < 0)
             return rc;
-        for (int y = 0; y < f->height; y++) {
-            const uint8_t *in = EVS_IMG_ROW(s->rgb, y);
-            float *o = (float *)EVS_IMG_ROW(f, y);
-            for (int x = 0; x < 3 * f->width; x++)
-                o[x] = in[x] * (1.0f / 255.0f);
-        }
+        if ((rc = evs_samples_read(s->m->samples, s->frame[slot], n)) < 0)
+            return rc;
         s->key[slot] = n;
     }
-    *out = f;
+    *out = s->frame[slot];
     return 0;
 }
 
+/* A sample's level as a float, as everywhere in rendering. */
+static inline float unit(uint8_t v)
+{
+    return v * (1.0f / 255.0f);
+}
+
+/* The region's box of RGB24 @p src into RGBF @p dst. */
 static void crop(EvsImage *dst, const EvsImage *src, const RegionState *q)
 {
-    for (int y = 0; y < q->h; y++)
-        memcpy(EVS_IMG_ROW(dst, y), (const float *)EVS_IMG_ROW(src, q->y0 + y) + 3 * q->x0,
-               sizeof(float) * 3 * q->w);
+    for (int y = 0; y < q->h; y++) {
+        const uint8_t *in = EVS_IMG_ROW(src, q->y0 + y) + 3 * q->x0;
+        float *o = (float *)EVS_IMG_ROW(dst, y);
+        for (int x = 0; x < 3 * q->w; x++)
+            o[x] = unit(in[x]);
+    }
+}
+
+/* evs_region_gather of an RGB24 image. */
+static void gather_u8(float *tex, const EvsRegion *R, const EvsImage *im)
+{
+    int W = im->width;
+    for (int k = 0; k < R->npix; k++) {
+        const uint8_t *px = EVS_IMG_ROW(im, R->pix[k] / W) + 3 * (R->pix[k] % W);
+        tex[3 * k] = unit(px[0]), tex[3 * k + 1] = unit(px[1]), tex[3 * k + 2] = unit(px[2]);
+    }
 }
 
 static const double IDENTITY[6] = {1, 0, 0, 0, 1, 0};
@@ -389,7 +402,7 @@ int evs_sample_renderer_region(EvsSampleRenderer *self, float *tex, int r, const
     if ((rc = sample_frame(s, &fa, p->a)) < 0)
         return rc;
     if (t == 0 && is_identity(ga)) {
-        evs_region_gather(R, tex, fa);
+        gather_u8(tex, R, fa);
     } else if (t == 0) {
         crop(q->ca, fa, q);
         if ((rc = evs_morph_move(q->morph, q->co, q->ca, ga)) < 0)
