@@ -1,14 +1,18 @@
-/* Render-ahead thread for the synthesis run (paper II-C rendering, one
- * frame ahead of the H.264 encoder). Rendering a GRID frame and encoding
- * it cost about the same CPU, and they share only the finished RGB frame,
- * so a two-slot hand-over keeps both cores busy. */
+/* Render-ahead threads for the synthesis run (paper II-C rendering, ahead
+ * of the H.264 encoder): one thread plans and draws each canonical face,
+ * a second pastes it into its full frame (the carrier's mouth paste: the
+ * warp, the membrane solve), and the caller encodes. The stages share
+ * only the finished canonical faces and frames, each in a ring of slots,
+ * so on two cores the three (and x264's own threads) keep both busy: with
+ * the paste on the drawing thread, that thread alone took two thirds of a
+ * 30-s run's CPU and set its wall time (docs/benchmarks/synth.md). */
 #include "ahead.h"
 
 #include <pthread.h>
 #include <stdlib.h>
 #include <string.h>
 
-/* Frames rendered ahead of the encoder. Two would do if both sides took
+/* Canonical faces and frames in flight. Two would do if every stage took
  * the same time for every frame; they do not, and with only two each side
  * waited for the other about once a frame (futex wake-ups were 2 % of the
  * run's CPU). */
@@ -17,21 +21,40 @@
 struct EvsRenderAhead {
     EvsSynth *s;
     EvsSynthPlan *plan; /* planned here, just ahead of rendering */
-    EvsImage *canon, *frame[SLOTS];
+    int nframes;
+    EvsImage *canon[SLOTS], *frame[SLOTS];
+    int source[SLOTS]; /* evs_synth_frame_source of the face in canon[] */
     pthread_mutex_t mu;
     pthread_cond_t cv;
-    pthread_t th;
-    int started;
-    int done, used, stop, rc; /* frames rendered / released; guarded by mu */
-    EvsErrorSaved err;        /* the render thread's message, for the caller */
+    pthread_t th, tp;
+    int started, pasting;
+    /* guarded by mu: faces drawn, frames pasted, frames released by the
+     * caller; the first error and its message (the caller's to report) */
+    int drawn, pasted, used, stop, rc;
+    EvsErrorSaved err;
 };
 
-static void *ahead_main(void *arg)
+/* Record a stage's failure (the first one wins) and wake everyone. */
+static void ahead_fail(EvsRenderAhead *a, int rc)
+{
+    pthread_mutex_lock(&a->mu);
+    if (!a->rc) {
+        evs_error_save(&a->err);
+        a->rc = rc;
+    }
+    a->stop = 1;
+    pthread_cond_broadcast(&a->cv);
+    pthread_mutex_unlock(&a->mu);
+}
+
+/* Stage 1: plan and draw the canonical faces. */
+static void *draw_main(void *arg)
 {
     EvsRenderAhead *a = arg;
-    for (int f = 0; f < a->plan->nframes; f++) {
+    for (int f = 0; f < a->nframes; f++) {
         pthread_mutex_lock(&a->mu);
-        while (!a->stop && f - a->used >= SLOTS)
+        /* canon[f % SLOTS] is free once the paste of f - SLOTS is done */
+        while (!a->stop && f - a->pasted >= SLOTS)
             pthread_cond_wait(&a->cv, &a->mu);
         int stop = a->stop;
         pthread_mutex_unlock(&a->mu);
@@ -40,21 +63,45 @@ static void *ahead_main(void *arg)
         /* a no-op once frame f is planned */
         int rc = evs_synth_plan_advance(a->s, a->plan, f);
         if (rc >= 0)
-            rc = evs_synth_render(a->s, a->canon, a->plan, f);
-        /* from its second use a buffer holds a frame: only the face changes */
+            rc = evs_synth_render(a->s, a->canon[f % SLOTS], a->plan, f);
         if (rc >= 0)
-            rc = evs_synth_frame(a->s, a->frame[f % SLOTS], a->plan, f, a->canon, f >= SLOTS);
-        pthread_mutex_lock(&a->mu);
+            rc = evs_synth_frame_source(a->s, a->plan, f, &a->source[f % SLOTS]);
         if (rc < 0) {
-            evs_error_save(&a->err);
-            a->rc = rc;
-        } else {
-            a->done = f + 1;
+            ahead_fail(a, rc);
+            break;
         }
+        pthread_mutex_lock(&a->mu);
+        a->drawn = f + 1;
         pthread_cond_broadcast(&a->cv);
         pthread_mutex_unlock(&a->mu);
-        if (rc < 0)
+    }
+    return NULL;
+}
+
+/* Stage 2: paste each face into its frame. */
+static void *paste_main(void *arg)
+{
+    EvsRenderAhead *a = arg;
+    for (int f = 0; f < a->nframes; f++) {
+        pthread_mutex_lock(&a->mu);
+        /* frame[f % SLOTS] is free once the caller released f - SLOTS */
+        while (!a->stop && (a->drawn <= f || f - a->used >= SLOTS))
+            pthread_cond_wait(&a->cv, &a->mu);
+        int stop = a->stop;
+        pthread_mutex_unlock(&a->mu);
+        if (stop)
             break;
+        int k = f % SLOTS;
+        /* from its second use a buffer holds a frame: only the face changes */
+        int rc = evs_synth_frame_paste(a->s, a->frame[k], a->source[k], a->canon[k], f >= SLOTS);
+        if (rc < 0) {
+            ahead_fail(a, rc);
+            break;
+        }
+        pthread_mutex_lock(&a->mu);
+        a->pasted = f + 1;
+        pthread_cond_broadcast(&a->cv);
+        pthread_mutex_unlock(&a->mu);
     }
     return NULL;
 }
@@ -64,18 +111,22 @@ void evs__ahead_free(EvsRenderAhead **self)
     EvsRenderAhead *a = *self;
     if (!a)
         return;
-    if (a->started) {
+    if (a->started || a->pasting) {
         pthread_mutex_lock(&a->mu);
         a->stop = 1;
         pthread_cond_broadcast(&a->cv);
         pthread_mutex_unlock(&a->mu);
-        pthread_join(a->th, NULL);
+        if (a->started)
+            pthread_join(a->th, NULL);
+        if (a->pasting)
+            pthread_join(a->tp, NULL);
     }
     pthread_mutex_destroy(&a->mu);
     pthread_cond_destroy(&a->cv);
-    evs_image_free(&a->canon);
-    for (int k = 0; k < SLOTS; k++)
+    for (int k = 0; k < SLOTS; k++) {
+        evs_image_free(&a->canon[k]);
         evs_image_free(&a->frame[k]);
+    }
     free(a);
     *self = NULL;
 }
@@ -91,16 +142,21 @@ int evs__ahead_new(EvsRenderAhead **out, EvsSynth *synth, const EvsModel *m, Evs
     pthread_cond_init(&a->cv, NULL);
     a->s = synth;
     a->plan = plan;
-    if ((rc = evs_image_alloc(&a->canon, m->width, m->height, EVS_PIX_RGBF)) < 0)
-        goto end;
+    a->nframes = plan->nframes;
     for (int k = 0; k < SLOTS; k++)
-        if ((rc = evs_image_alloc(&a->frame[k], m->src_width, m->src_height, EVS_PIX_RGB24)) < 0)
+        if ((rc = evs_image_alloc(&a->canon[k], m->width, m->height, EVS_PIX_RGBF)) < 0 ||
+            (rc = evs_image_alloc(&a->frame[k], m->src_width, m->src_height, EVS_PIX_RGB24)) < 0)
             goto end;
-    if ((rc = pthread_create(&a->th, NULL, ahead_main, a)) != 0) {
+    if ((rc = pthread_create(&a->th, NULL, draw_main, a)) != 0) {
         rc = evs_fail(EVS_ERROR(rc), "synth", "cannot start the render thread");
         goto end;
     }
     a->started = 1;
+    if ((rc = pthread_create(&a->tp, NULL, paste_main, a)) != 0) {
+        rc = evs_fail(EVS_ERROR(rc), "synth", "cannot start the paste thread");
+        goto end;
+    }
+    a->pasting = 1;
 end:
     if (rc < 0)
         evs__ahead_free(&a);
@@ -112,11 +168,11 @@ int evs__ahead_get(EvsRenderAhead *self, int f, const EvsImage **frame)
 {
     EvsRenderAhead *a = self;
     pthread_mutex_lock(&a->mu);
-    while (a->done <= f && a->rc == 0)
+    while (a->pasted <= f && a->rc == 0)
         pthread_cond_wait(&a->cv, &a->mu);
-    int rc = a->done > f ? 0 : a->rc;
+    int rc = a->pasted > f ? 0 : a->rc;
     pthread_mutex_unlock(&a->mu);
-    if (rc < 0) /* the message was recorded in the render thread */
+    if (rc < 0) /* the message was recorded in the failing thread */
         return evs_error_restore(&a->err, rc);
     *frame = a->frame[f % SLOTS];
     return 0;

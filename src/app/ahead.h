@@ -1,5 +1,6 @@
-/* Private to the app family: frames rendered one ahead on a second
- * thread, so that rendering (evs_synth_render + evs_renderer_frame) and
+/* Private to the app family: frames rendered ahead on two threads, one
+ * drawing the canonical faces (evs_synth_render), one pasting them into
+ * their frames (evs_synth_frame_paste), so that drawing, pasting and
  * encoding each get a core (docs/benchmarks/synth.md).
  *
  *   EvsRenderAhead *ah = NULL;

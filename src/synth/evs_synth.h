@@ -307,6 +307,18 @@ int evs_synth_render_region(EvsSynth *self, float *tex, const EvsSynthPlan *plan
  *  @param frame RGB24 of src_width x src_height @return 0 or < 0. */
 int evs_synth_frame(EvsSynth *self, EvsImage *frame, const EvsSynthPlan *plan, int f,
                     const EvsImage *canon, int has_bg);
+/** evs_synth_frame in two steps, for a pipeline: the source of frame @p f
+ *  (it reads the plan, so call it where the plan is advanced), then the
+ *  paste. The paste touches neither the plan nor any state that
+ *  evs_synth_render uses, so it may run on another thread while the next
+ *  frames are rendered (one paste at a time).
+ *  @param k out: the carrier frame, or -1 for the still source frame
+ *  @return 0 or a negative code. */
+int evs_synth_frame_source(const EvsSynth *self, const EvsSynthPlan *plan, int f, int *k);
+/** The paste of evs_synth_frame, from evs_synth_frame_source's @p k.
+ *  @return 0 or a negative code. */
+int evs_synth_frame_paste(EvsSynth *self, EvsImage *frame, int k, const EvsImage *canon,
+                          int has_bg);
 /** @return the renderer (for full-frame or --onto pasting). */
 EvsRenderer *evs_synth_renderer(EvsSynth *self);
 

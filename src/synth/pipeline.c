@@ -1092,20 +1092,35 @@ end:
     return rc;
 }
 
-int evs_synth_frame(EvsSynth *self, EvsImage *frame, const EvsSynthPlan *plan, int f,
-                    const EvsImage *canon, int has_bg)
+int evs_synth_frame_source(const EvsSynth *self, const EvsSynthPlan *plan, int f, int *k)
 {
     const EvsModel *m = self->m;
+    *k = -1;
     if (!self->use_carrier)
-        return evs_renderer_frame_update(self->r, frame, canon, has_bg);
+        return 0;
     if (f < 0 || f >= plan->ready)
         return evs_fail(EVS_ERR_INVAL, "synth", "frame %d is not planned", f);
     /* the carrier frame the upper face shows (the nearer of a blend) */
     int r = m->mouth == 0 && m->nregions > 1 ? 1 : 0;
     const EvsTrajPoint *t = &plan->traj[r][f];
-    int n = t->t < 0.5f ? t->a : t->b, k = n - m->carrier_frame[0];
-    k = k < 0 ? 0 : k >= m->ncarrier ? m->ncarrier - 1 : k;
+    int n = t->t < 0.5f ? t->a : t->b;
+    *k = n - m->carrier_frame[0];
+    *k = *k < 0 ? 0 : *k >= m->ncarrier ? m->ncarrier - 1 : *k;
+    return 0;
+}
+
+int evs_synth_frame_paste(EvsSynth *self, EvsImage *frame, int k, const EvsImage *canon, int has_bg)
+{
+    if (k < 0)
+        return evs_renderer_frame_update(self->r, frame, canon, has_bg);
     return evs_renderer_carrier(self->r, frame, canon, k);
+}
+
+int evs_synth_frame(EvsSynth *self, EvsImage *frame, const EvsSynthPlan *plan, int f,
+                    const EvsImage *canon, int has_bg)
+{
+    int k, rc = evs_synth_frame_source(self, plan, f, &k);
+    return rc < 0 ? rc : evs_synth_frame_paste(self, frame, k, canon, has_bg);
 }
 
 int evs_synth_render_region(EvsSynth *self, float *tex, const EvsSynthPlan *plan, int f, int r)

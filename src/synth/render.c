@@ -65,7 +65,9 @@ struct EvsRenderer {
     float *sc_src, *sc_val;
     uint8_t *sc_core, *sc_has;
     size_t sc_cap;
-    EvsMembrane *membrane;
+    /* solve scratch of the composition and of the paste: the two share no
+     * scratch, so a frame's paste may run while the next face is composed */
+    EvsMembrane *membrane, *paste_membrane;
     /* decoded carrier frames (RGB24), kept: the head replays them */
     EvsImage **carrier;
     /* the paste into the source frame, precomputed: the warp never changes,
@@ -406,6 +408,7 @@ void evs_renderer_free(EvsRenderer **self)
     free(r->sc_core);
     free(r->sc_has);
     evs__membrane_free(&r->membrane);
+    evs__membrane_free(&r->paste_membrane);
     for (int k = 0; r->carrier && k < r->m->ncarrier; k++)
         evs_image_free(&r->carrier[k]);
     free(r->carrier);
@@ -666,7 +669,8 @@ int evs_renderer_new(EvsRenderer **out, const EvsModel *m, const EvsRenderOpts *
     }
     r->mbox[0] = fmax(-0.5, r->mbox[0] - 1.5), r->mbox[1] = fmax(-0.5, r->mbox[1] - 1.5);
     r->mbox[2] = fmin(W - 0.5, r->mbox[2] + 1.5), r->mbox[3] = fmin(H - 0.5, r->mbox[3] + 1.5);
-    if ((rc = evs__membrane_new(&r->membrane)) < 0)
+    if ((rc = evs__membrane_new(&r->membrane)) < 0 ||
+        (rc = evs__membrane_new(&r->paste_membrane)) < 0)
         goto end;
     if (m->source_frame && m->src_width > 0 && m->src_height > 0) {
         if ((rc = evs_image_alloc(&r->frame_bg, m->src_width, m->src_height, EVS_PIX_RGB24)) < 0)
@@ -1041,7 +1045,7 @@ static int seamless_paste(EvsRenderer *self, EvsImage *frame, int bx0, int by0, 
                     self->sc_core[i] || !self->sc_has[i] ? 0 : row[3 * x + c] - src[3 * i + c];
         }
     }
-    int rc = evs__membrane_solve(self->membrane, val, bw, bh, 3, self->sc_core);
+    int rc = evs__membrane_solve(self->paste_membrane, val, bw, bh, 3, self->sc_core);
     if (rc < 0)
         return rc;
     for (size_t i = 0; i < n; i++) {
