@@ -28,6 +28,12 @@ int main(void)
         EVS_SKIP("no temporary directory");
     evs_log_set_level(EVS_LOG_QUIET);
     EvsModel *m = fixture_model(6, 60, 6, -1);
+    /* the carrier's head moves by sub-pixel steps, so that each carrier
+     * frame's paste has its own geometry */
+    for (int k = 0; k < m->ncarrier; k++) {
+        float *w4 = m->frames[m->carrier_frame[k]].warp;
+        w4[2] = 0.37f * (k % 5), w4[3] = -0.29f * (k % 3);
+    }
     EVS_CHECK(evs_model_save(m, tmp("tiny.evsm")) == 0);
     FILE *f = fopen(tmp("sent.tsv"), "w");
     EVS_CHECK(f != NULL);
@@ -57,7 +63,9 @@ int main(void)
     EVS_CHECK(evs_labels_load(&lab, tmp("sent.tsv"), NULL) == 0);
     EVS_CHECK(mm && lab && evs_synth_new(&s, mm, &o.params) == 0);
     EVS_CHECK(s && evs_synth_plan_new(s, &plan, lab, o.alpha, mm->fps > 0 ? mm->fps : 25, 0) == 0);
-    int nframes = plan ? plan->nframes : 0, same = 0, checked = 0;
+    int nframes = plan ? plan->nframes : 0, same = 0, checked = 0, fresh = 0, carried = 0;
+    EvsImage *ref = NULL;
+    EVS_CHECK(evs_image_alloc(&ref, mm->src_width, mm->src_height, EVS_PIX_RGB24) == 0);
     const char *frames = tmp("frames");
     EVS_CHECK(nframes == 40);
     if (plan && evs_image_alloc(&canon, mm->width, mm->height, EVS_PIX_RGBF) == 0 &&
@@ -75,9 +83,28 @@ int main(void)
                 eq = !memcmp(EVS_IMG_ROW(png, y), EVS_IMG_ROW(frame, y), (size_t)frame->width * 3);
             same += eq;
             evs_image_free(&png);
+            /* the carrier paste keeps each carrier frame's paste geometry:
+             * the paste through its warp made afresh gives the same frame */
+            int c;
+            if (evs_synth_frame_source(s, plan, k, &c) < 0 || c < 0 ||
+                evs_samples_read(mm->carrier, ref, c) < 0)
+                continue;
+            const float *w4 = mm->frames[mm->carrier_frame[c]].warp;
+            EvsWarp w = {w4[0], w4[1], w4[2], w4[3]};
+            if (evs_renderer_onto(evs_synth_renderer(s), ref, canon, &w) < 0)
+                continue;
+            carried++;
+            eq = 1;
+            for (int y = 0; eq && y < frame->height; y++)
+                eq = !memcmp(EVS_IMG_ROW(ref, y), EVS_IMG_ROW(frame, y), (size_t)frame->width * 3);
+            fresh += eq;
         }
     EVS_CHECK_MSG(checked == nframes && same == nframes, "%d of %d frames equal (%d read)", same,
                   nframes, checked);
+    EVS_CHECK_MSG(carried == nframes && fresh == nframes,
+                  "%d of %d carrier frames equal to a fresh paste (%d made)", fresh, nframes,
+                  carried);
+    evs_image_free(&ref);
 
     /* a model without a source frame fails in the render thread: the
      * message reaches the caller, and no output is left behind */

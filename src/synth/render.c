@@ -31,6 +31,28 @@ typedef struct RegionMask {
     float *gtex, *gval;
 } RegionMask;
 
+/* Where the gradient-domain mouth paste through one warp reads and writes
+ * (evs_renderer_onto): its box in the frame, the core (the membrane's
+ * unknowns), the pixels that take a cubic sample of the canonical face (the
+ * core and its ring), and each one's cubic block and weights. The carrier
+ * frames' warps never change, so theirs are made once: finding the core and
+ * the taps was about a third of the paste. */
+typedef struct PasteGeom {
+    int made, fw, fh;        /* the frame size it was made for */
+    int bx0, by0, bw, bh, n; /* box; sampled pixels */
+    uint8_t *core, *has;     /* bw x bh */
+    int *at;                 /* per sampled pixel: its index in the box */
+    int *blk;                /* per sampled pixel: the block's top-left x, y */
+    float *wxy;              /* per sampled pixel: 4 column, then 4 row weights */
+    size_t cap;              /* box pixels allocated */
+} PasteGeom;
+
+static void geom_release(PasteGeom *g)
+{
+    free(g->core), free(g->has), free(g->at), free(g->blk), free(g->wxy);
+    memset(g, 0, sizeof(*g));
+}
+
 /* A horizontal run of listed pixels: the passes below work on runs so
  * that their inner loops are contiguous and vectorise. */
 typedef struct Run {
@@ -63,8 +85,9 @@ struct EvsRenderer {
      * the membrane, the core mask, whether a pixel has a warped value */
     double mbox[4]; /* x0, y0, x1, y1 */
     float *sc_src, *sc_val;
-    uint8_t *sc_core, *sc_has;
     size_t sc_cap;
+    PasteGeom onto_geom; /* the paste's geometry for the warp of the call */
+    PasteGeom *car_geom; /* the same per carrier frame, made once (its warp is fixed) */
     /* solve scratch of the composition and of the paste: the two share no
      * scratch, so a frame's paste may run while the next face is composed */
     EvsMembrane *membrane, *paste_membrane;
@@ -405,8 +428,10 @@ void evs_renderer_free(EvsRenderer **self)
     evs_image_free(&r->frame_bg);
     free(r->sc_src);
     free(r->sc_val);
-    free(r->sc_core);
-    free(r->sc_has);
+    geom_release(&r->onto_geom);
+    for (int k = 0; r->car_geom && k < r->m->ncarrier; k++)
+        geom_release(&r->car_geom[k]);
+    free(r->car_geom);
     evs__membrane_free(&r->membrane);
     evs__membrane_free(&r->paste_membrane);
     for (int k = 0; r->carrier && k < r->m->ncarrier; k++)
@@ -998,17 +1023,26 @@ static inline void keys4(float w[4], float t)
     w[3] = (0.5f * t - 0.5f) * t * t;
 }
 
-/* Keys cubic of the canonical RGBF image at (u, v), the border replicated:
- * cubic_taps' weights, applied separably (4 rows of 12 contiguous floats). */
-static void cubic_at(const EvsImage *canon, double u, double v, float s[3])
+/* The Keys cubic block of canonical point (u, v) in a W x H image, the
+ * border replicated: its top-left pixel (x0, y0) (before the clamp) and
+ * cubic_taps' weights, 4 columns and 4 rows. */
+static void cubic_block(int W, int H, double u, double v, int *bx, int *by, float wx[4],
+                        float wy[4])
 {
-    int W = canon->width, H = canon->height;
     u = u < 0 ? 0 : u > W - 1 ? W - 1 : u;
     v = v < 0 ? 0 : v > H - 1 ? H - 1 : v;
     int x0 = (int)floor(u) - 1, y0 = (int)floor(v) - 1;
-    float wx[4], wy[4];
     keys4(wx, (float)(u - (x0 + 1)));
     keys4(wy, (float)(v - (y0 + 1)));
+    *bx = x0, *by = y0;
+}
+
+/* The cubic of a block (cubic_block) of the canonical RGBF image, applied
+ * separably (4 rows of 12 contiguous floats). */
+static void cubic_apply(const EvsImage *canon, int x0, int y0, const float wx[4], const float wy[4],
+                        float s[3])
+{
+    int W = canon->width, H = canon->height;
     s[0] = s[1] = s[2] = 0;
     for (int j = 0; j < 4; j++) {
         const float *row = (const float *)EVS_IMG_ROW(canon, clampi(y0 + j, 0, H - 1));
@@ -1028,12 +1062,22 @@ static void cubic_at(const EvsImage *canon, double u, double v, float s[3])
     }
 }
 
+/* Keys cubic of the canonical RGBF image at (u, v), the border replicated. */
+static void cubic_at(const EvsImage *canon, double u, double v, float s[3])
+{
+    int x0, y0;
+    float wx[4], wy[4];
+    cubic_block(canon->width, canon->height, u, v, &x0, &y0, wx, wy);
+    cubic_apply(canon, x0, y0, wx, wy, s);
+}
+
 /* The gradient-domain paste of the warped mouth (sc_src, 0-255) over its
  * box in the frame: inside the core, src plus the membrane of the frame's
  * difference from src around the core, so the mouth's own gradients are
  * kept and its colour meets the frame's on the edge (poisson.h). */
-static int seamless_paste(EvsRenderer *self, EvsImage *frame, int bx0, int by0, int bw, int bh)
+static int seamless_paste(EvsRenderer *self, EvsImage *frame, const PasteGeom *g)
 {
+    int bx0 = g->bx0, by0 = g->by0, bw = g->bw, bh = g->bh;
     size_t n = (size_t)bw * bh;
     float *src = self->sc_src, *val = self->sc_val;
     for (int y = 0; y < bh; y++) {
@@ -1041,15 +1085,14 @@ static int seamless_paste(EvsRenderer *self, EvsImage *frame, int bx0, int by0, 
         for (int x = 0; x < bw; x++) {
             size_t i = (size_t)y * bw + x;
             for (int c = 0; c < 3; c++)
-                val[3 * i + c] =
-                    self->sc_core[i] || !self->sc_has[i] ? 0 : row[3 * x + c] - src[3 * i + c];
+                val[3 * i + c] = g->core[i] || !g->has[i] ? 0 : row[3 * x + c] - src[3 * i + c];
         }
     }
-    int rc = evs__membrane_solve(self->paste_membrane, val, bw, bh, 3, self->sc_core);
+    int rc = evs__membrane_solve(self->paste_membrane, val, bw, bh, 3, g->core);
     if (rc < 0)
         return rc;
     for (size_t i = 0; i < n; i++) {
-        if (!self->sc_core[i])
+        if (!g->core[i])
             continue;
         uint8_t *px = EVS_IMG_ROW(frame, by0 + (int)(i / bw)) + 3 * (bx0 + i % bw);
         for (int c = 0; c < 3; c++) {
@@ -1060,19 +1103,94 @@ static int seamless_paste(EvsRenderer *self, EvsImage *frame, int bx0, int by0, 
     return 0;
 }
 
-/* The mouth pasted like evs_warp_composite (same pixels, same bilinear
- * mask) but with the cubic resampling of the full-frame paste; only the
- * frame pixels over the mouth mask's box are visited. */
-int evs_renderer_onto(EvsRenderer *self, EvsImage *frame, const EvsImage *canon, const EvsWarp *w)
+/* The seamless paste's geometry (PasteGeom) for box (bx0, by0, bw, bh) of
+ * a fw x fh frame, through the inverse warp @p inv. */
+static int geom_make(const EvsRenderer *self, PasteGeom *g, const EvsWarp *inv, int bx0, int by0,
+                     int bw, int bh, int fw, int fh)
 {
     const EvsImage *al = self->mouth_alpha;
     int W = al->width, H = al->height;
+    size_t n = (size_t)bw * bh;
+    g->made = 0;
+    if (n > g->cap) {
+        free(g->core), free(g->has), free(g->at), free(g->blk), free(g->wxy);
+        g->core = malloc(n), g->has = malloc(n);
+        g->at = malloc(sizeof(int) * n), g->blk = malloc(sizeof(int) * 2 * n);
+        g->wxy = malloc(sizeof(float) * 8 * n);
+        g->cap = n;
+        if (!g->core || !g->has || !g->at || !g->blk || !g->wxy) {
+            geom_release(g);
+            return evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
+        }
+    }
+    /* the membrane reads the mouth only over the core and the pixels
+     * next to it: the core first, from the mask alone, then the cubic
+     * samples there (the feather beyond was a third of the paste) */
+    memset(g->core, 0, n);
+    memset(g->has, 0, n);
+    for (int y = by0; y < by0 + bh; y++)
+        for (int x = bx0; x < bx0 + bw; x++) {
+            double u, v;
+            if (!canon_point(&u, &v, inv, x, y, W, H))
+                continue;
+            g->has[(size_t)(y - by0) * bw + (x - bx0)] =
+                mask_at(al, u, v) >= 0.5f && x > 0 && y > 0 && x < fw - 1 && y < fh - 1;
+        }
+    /* the core less its edge: the edge's pixels are the membrane's
+     * border, so the colour there is the mouth's (dst - src with src the
+     * mouth), not the canonical face's just outside the mouth, whose
+     * step from the mouth (binary masks: a hard one) the border would
+     * otherwise carry into the frame */
+    for (int y = 1; y < bh - 1; y++)
+        for (int x = 1; x < bw - 1; x++) {
+            size_t i = (size_t)y * bw + x;
+            const uint8_t *h = g->has;
+            g->core[i] = h[i] && h[i - 1] && h[i + 1] && h[i - bw] && h[i + bw];
+        }
+    memset(g->has, 0, n);
+    g->n = 0;
+    for (int y = 0; y < bh; y++)
+        for (int x = 0; x < bw; x++) {
+            size_t i = (size_t)y * bw + x;
+            const uint8_t *cr = g->core;
+            if (!cr[i] && !(x > 0 && cr[i - 1]) && !(x < bw - 1 && cr[i + 1]) &&
+                !(y > 0 && cr[i - bw]) && !(y < bh - 1 && cr[i + bw]))
+                continue;
+            double u, v;
+            evs_warp_point(&u, &v, inv, bx0 + x, by0 + y);
+            int k = g->n++;
+            g->has[i] = 1;
+            g->at[k] = (int)i;
+            cubic_block(W, H, u, v, &g->blk[2 * k], &g->blk[2 * k + 1], g->wxy + 8 * k,
+                        g->wxy + 8 * k + 4);
+        }
+    g->bx0 = bx0, g->by0 = by0, g->bw = bw, g->bh = bh, g->fw = fw, g->fh = fh;
+    g->made = 1;
+    return 0;
+}
+
+/* The mouth pasted like evs_warp_composite (same pixels, same bilinear
+ * mask) but with the cubic resampling of the full-frame paste; only the
+ * frame pixels over the mouth mask's box are visited. @p g: where the
+ * seamless paste's geometry for this warp is kept (made if not yet), or
+ * NULL (made afresh). */
+static int onto(EvsRenderer *self, EvsImage *frame, const EvsImage *canon, const EvsWarp *w,
+                PasteGeom *g)
+{
+    const EvsImage *al = self->mouth_alpha;
+    int W = al->width, H = al->height, rc;
     if (!canon || canon->fmt != EVS_PIX_RGBF || canon->width != W || canon->height != H)
         return evs_fail(EVS_ERR_INVAL, "synth", "onto needs an RGBF %dx%d face", W, H);
     if (frame->channels != 3 || (frame->fmt != EVS_PIX_RGB24 && frame->fmt != EVS_PIX_RGBF))
         return evs_fail(EVS_ERR_INVAL, "synth", "onto: frame must be RGB24 or RGBF");
     if (!(evs_warp_scale(w) > 0))
         return evs_fail(EVS_ERR_INVAL, "synth", "onto: degenerate warp");
+    int u8 = frame->fmt == EVS_PIX_RGB24;
+    /* gradient-domain paste: the mouth's pixels and its core go to scratch
+     * over the box, then the membrane puts them in */
+    int sc = self->o.seamless && u8;
+    if (sc && g && g->made && g->fw == frame->width && g->fh == frame->height)
+        goto paste;
     const double *mb = self->mbox;
     EvsRect box = {mb[0], mb[1], mb[2] - mb[0], mb[3] - mb[1]};
     double xy[8];
@@ -1088,66 +1206,12 @@ int evs_renderer_onto(EvsRenderer *self, EvsImage *frame, const EvsImage *canon,
         return 0;
     int bw = bx1 - bx0 + 1, bh = by1 - by0 + 1;
     EvsWarp inv = evs_warp_invert(w);
-    int u8 = frame->fmt == EVS_PIX_RGB24;
-    /* gradient-domain paste: the mouth's pixels and its core go to scratch
-     * over the box, then the membrane puts them in */
-    int sc = self->o.seamless && u8;
-    size_t n = (size_t)bw * bh;
-    if (sc && n > self->sc_cap) {
-        free(self->sc_src), free(self->sc_val), free(self->sc_core), free(self->sc_has);
-        self->sc_src = malloc(sizeof(float) * 3 * n);
-        self->sc_val = malloc(sizeof(float) * 3 * n);
-        self->sc_core = malloc(n);
-        self->sc_has = malloc(n);
-        self->sc_cap = n;
-        if (!self->sc_src || !self->sc_val || !self->sc_core || !self->sc_has) {
-            self->sc_cap = 0;
-            return evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
-        }
-    }
     if (sc) {
-        /* the membrane reads the mouth only over the core and the pixels
-         * next to it: the core first, from the mask alone, then the cubic
-         * samples there (the feather beyond was a third of the paste) */
-        memset(self->sc_core, 0, n);
-        memset(self->sc_has, 0, n);
-        for (int y = by0; y <= by1; y++)
-            for (int x = bx0; x <= bx1; x++) {
-                double u, v;
-                if (!canon_point(&u, &v, &inv, x, y, W, H))
-                    continue;
-                self->sc_has[(size_t)(y - by0) * bw + (x - bx0)] =
-                    mask_at(al, u, v) >= 0.5f && x > 0 && y > 0 && x < frame->width - 1 &&
-                    y < frame->height - 1;
-            }
-        /* the core less its edge: the edge's pixels are the membrane's
-         * border, so the colour there is the mouth's (dst - src with src the
-         * mouth), not the canonical face's just outside the mouth, whose
-         * step from the mouth (binary masks: a hard one) the border would
-         * otherwise carry into the frame */
-        for (int y = 1; y < bh - 1; y++)
-            for (int x = 1; x < bw - 1; x++) {
-                size_t i = (size_t)y * bw + x;
-                const uint8_t *h = self->sc_has;
-                self->sc_core[i] = h[i] && h[i - 1] && h[i + 1] && h[i - bw] && h[i + bw];
-            }
-        memset(self->sc_has, 0, n);
-        for (int y = 0; y < bh; y++)
-            for (int x = 0; x < bw; x++) {
-                size_t i = (size_t)y * bw + x;
-                const uint8_t *cr = self->sc_core;
-                if (!cr[i] && !(x > 0 && cr[i - 1]) && !(x < bw - 1 && cr[i + 1]) &&
-                    !(y > 0 && cr[i - bw]) && !(y < bh - 1 && cr[i + bw]))
-                    continue;
-                double u, v;
-                evs_warp_point(&u, &v, &inv, bx0 + x, by0 + y);
-                float s[3];
-                cubic_at(canon, u, v, s);
-                self->sc_has[i] = 1;
-                for (int c = 0; c < 3; c++)
-                    self->sc_src[3 * i + c] = (s[c] < 0 ? 0 : s[c] > 1 ? 1 : s[c]) * 255.0f;
-            }
-        return seamless_paste(self, frame, bx0, by0, bw, bh);
+        if (!g)
+            g = &self->onto_geom;
+        if ((rc = geom_make(self, g, &inv, bx0, by0, bw, bh, frame->width, frame->height)) < 0)
+            return rc;
+        goto paste;
     }
     for (int y = by0; y <= by1; y++)
         for (int x = bx0; x <= bx1; x++) {
@@ -1174,6 +1238,30 @@ int evs_renderer_onto(EvsRenderer *self, EvsImage *frame, const EvsImage *canon,
             }
         }
     return 0;
+paste:;
+    size_t n = (size_t)g->bw * g->bh;
+    if (n > self->sc_cap) {
+        free(self->sc_src), free(self->sc_val);
+        self->sc_src = malloc(sizeof(float) * 3 * n);
+        self->sc_val = malloc(sizeof(float) * 3 * n);
+        self->sc_cap = n;
+        if (!self->sc_src || !self->sc_val) {
+            self->sc_cap = 0;
+            return evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
+        }
+    }
+    for (int k = 0; k < g->n; k++) {
+        float s[3], *o = self->sc_src + 3 * (size_t)g->at[k];
+        cubic_apply(canon, g->blk[2 * k], g->blk[2 * k + 1], g->wxy + 8 * k, g->wxy + 8 * k + 4, s);
+        for (int c = 0; c < 3; c++)
+            o[c] = (s[c] < 0 ? 0 : s[c] > 1 ? 1 : s[c]) * 255.0f;
+    }
+    return seamless_paste(self, frame, g);
+}
+
+int evs_renderer_onto(EvsRenderer *self, EvsImage *frame, const EvsImage *canon, const EvsWarp *w)
+{
+    return onto(self, frame, canon, w, NULL);
 }
 
 /* Carrier frames kept decoded for at most this many bytes. */
@@ -1208,5 +1296,7 @@ int evs_renderer_carrier(EvsRenderer *self, EvsImage *frame, const EvsImage *can
     }
     const float *w4 = m->frames[m->carrier_frame[k]].warp;
     EvsWarp w = {w4[0], w4[1], w4[2], w4[3]};
-    return evs_renderer_onto(self, frame, canon, &w);
+    if (!self->car_geom && !(self->car_geom = calloc((size_t)m->ncarrier, sizeof(PasteGeom))))
+        return evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
+    return onto(self, frame, canon, &w, &self->car_geom[k]);
 }
