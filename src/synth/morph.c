@@ -15,9 +15,11 @@
 
 /* Flows kept, least recently used going: a sentence's mouth path visits a
  * few dozen pairs, and a repeated phrase visits them again (a 30-s run of
- * one 3-s sentence ten times: 189 pairs for 750 frames). A slot's images
- * are made on first use, so a region that never morphs costs nothing. */
-#define PAIR_SLOTS 64
+ * one 3-s sentence ten times: 35-67 pairs a sentence, 184 in all, and with
+ * 64 slots 364 flows were computed, with 128 189; 17 MB for GRID's mouth
+ * box). A slot's images are made on first use, so a region that never
+ * morphs costs nothing. */
+#define PAIR_SLOTS 128
 
 typedef struct Pair {
     int64_t ka, kb;

@@ -278,6 +278,7 @@ extern "C" int evs__cv_align(double m[6], const EvsImage *tmpl, const EvsImage *
         const double cx = (W - 1) / 2.0, cy = (H - 1) / 2.0;
         cv::Mat T = wrap(tmpl), I = wrap(img), mx(H, W, CV_32F), my(H, W, CV_32F), Iw, gx, gy;
         double A[6], gain = 1, bias = 0;
+        static const int all8[8] = {0, 1, 2, 3, 4, 5, 6, 7}, shift4[4] = {2, 5, 6, 7};
         std::memcpy(A, m, sizeof(A));
         cv::setNumThreads(0);
         for (int it = 0; it < iters; it++) {
@@ -300,10 +301,16 @@ extern "C" int evs__cv_align(double m[6], const EvsImage *tmpl, const EvsImage *
                     double ix = gain * gx.at<float>(y, x), iy = gain * gy.at<float>(y, x);
                     const double j[8] = {ix * u, ix * v, ix, iy * u, iy * v, iy, iw, 1};
                     double e = T.at<float>(y, x) - (gain * iw + bias);
-                    for (int a = 0; a < 8; a++) {
+                    // a shift needs only the entries of the shift, gain
+                    // and bias (the others are overwritten below): the
+                    // same sums, a quarter of the products
+                    const int na = affine ? 8 : 4;
+                    const int *use = affine ? all8 : shift4;
+                    for (int ia = 0; ia < na; ia++) {
+                        int a = use[ia];
                         r(a) += j[a] * e;
-                        for (int b = 0; b < 8; b++)
-                            N(a, b) += j[a] * j[b];
+                        for (int ib = 0; ib < na; ib++)
+                            N(a, use[ib]) += j[a] * j[use[ib]];
                     }
                     n++;
                 }
