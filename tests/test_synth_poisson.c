@@ -55,6 +55,31 @@ static void test_membrane(int w, int h, int nch)
     EVS_CHECK_MSG(err < 0.003 * (hi - lo), "%dx%dx%d: multigrid off by %g of %g", w, h, nch, err,
                   hi - lo);
     printf("membrane %dx%dx%d: max error %.4f of a range of %.1f\n", w, h, nch, err, hi - lo);
+    /* a kept plan gives the solve's very values, for other values too, and
+     * after a solve of another mask in between */
+    EvsMembranePlan *pl = NULL;
+    uint8_t *m2 = malloc((size_t)w * h);
+    blob(m2, w, h, w * 0.45, h * 0.55, w * 0.3, h * 0.3);
+    EVS_CHECK(evs__membrane_plan_new(&pl, w, h, m) == 0);
+    for (int round = 0; pl && round < 3; round++) {
+        for (size_t i = 0; i < n; i++)
+            a[i] = b[i] = (float)(20 * cos(0.3 * (double)i + round) + round);
+        EVS_CHECK(evs__membrane_solve(mb, a, w, h, nch, m) == 0);
+        EVS_CHECK(evs__membrane_solve_plan(mb, pl, b, nch) == 0);
+        EVS_CHECK_MSG(!memcmp(a, b, sizeof(float) * n), "%dx%dx%d round %d: plan differs", w, h,
+                      nch, round);
+        /* another mask's solve, through the same scratch */
+        EVS_CHECK(evs__membrane_solve(mb, a, w, h, nch, m2) == 0);
+    }
+    /* the plan remade for the other mask is that mask's */
+    memcpy(b, a, sizeof(float) * n);
+    EVS_CHECK(pl && evs__membrane_plan_set(pl, w, h, m2) == 0);
+    EVS_CHECK(evs__membrane_solve(mb, a, w, h, nch, m2) == 0);
+    EVS_CHECK(pl && evs__membrane_solve_plan(mb, pl, b, nch) == 0);
+    EVS_CHECK(!memcmp(a, b, sizeof(float) * n));
+    evs__membrane_plan_free(&pl);
+    EVS_CHECK(pl == NULL);
+    free(m2);
     evs__membrane_free(&mb);
     EVS_CHECK(mb == NULL);
     free(a), free(b), free(m);

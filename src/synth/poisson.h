@@ -12,6 +12,10 @@
  *   // (never on the grid's border); v holds dst - src at O's border
  *   evs__membrane_solve(mb, v, w, h, 3, mask);   // v inside O: h
  *   evs__membrane_free(&mb);
+ *
+ *   EvsMembranePlan *pl = NULL;                  // a mask used again and again
+ *   evs__membrane_plan_new(&pl, w, h, mask);
+ *   evs__membrane_solve_plan(mb, pl, v, 3);      // the same as above
  */
 #ifndef EVS_SYNTH_POISSON_H
 #define EVS_SYNTH_POISSON_H
@@ -32,6 +36,22 @@ void evs__membrane_free(EvsMembrane **self);
  *  fraction of their range. Unknowns on the grid border are taken as fixed.
  *  @param nch 1 to 4 @return 0 or < 0. */
 int evs__membrane_solve(EvsMembrane *self, float *v, int w, int h, int nch, const uint8_t *mask);
+
+/* The layout a mask gives the solve (its levels and their unknowns), made
+ * once for a mask that recurs: the carrier paste's masks repeat with the
+ * carrier frames, and remaking it was as costly as the smoothing. */
+typedef struct EvsMembranePlan EvsMembranePlan;
+
+/** The plan of a @p w x @p h mask (as evs__membrane_solve's).
+ *  @return 0 or < 0. */
+int evs__membrane_plan_new(EvsMembranePlan **out, int w, int h, const uint8_t *mask);
+/** Make @p self the plan of another mask (its memory reused).
+ *  @return 0 or < 0. */
+int evs__membrane_plan_set(EvsMembranePlan *self, int w, int h, const uint8_t *mask);
+void evs__membrane_plan_free(EvsMembranePlan **self);
+/** evs__membrane_solve of the mask @p plan was made from (borrowed), with
+ *  the same result. @return 0 or < 0. */
+int evs__membrane_solve_plan(EvsMembrane *self, const EvsMembranePlan *plan, float *v, int nch);
 
 /** The same solved to convergence by plain Gauss-Seidel: slow, for tests.
  *  @return the number of sweeps, or < 0. */

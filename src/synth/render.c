@@ -44,12 +44,14 @@ typedef struct PasteGeom {
     int *at;                 /* per sampled pixel: its index in the box */
     int *blk;                /* per sampled pixel: the block's top-left x, y */
     float *wxy;              /* per sampled pixel: 4 column, then 4 row weights */
+    EvsMembranePlan *plan;   /* the membrane's layout of the core */
     size_t cap;              /* box pixels allocated */
 } PasteGeom;
 
 static void geom_release(PasteGeom *g)
 {
     free(g->core), free(g->has), free(g->at), free(g->blk), free(g->wxy);
+    evs__membrane_plan_free(&g->plan);
     memset(g, 0, sizeof(*g));
 }
 
@@ -1088,7 +1090,7 @@ static int seamless_paste(EvsRenderer *self, EvsImage *frame, const PasteGeom *g
                 val[3 * i + c] = g->core[i] || !g->has[i] ? 0 : row[3 * x + c] - src[3 * i + c];
         }
     }
-    int rc = evs__membrane_solve(self->paste_membrane, val, bw, bh, 3, g->core);
+    int rc = evs__membrane_solve_plan(self->paste_membrane, g->plan, val, 3);
     if (rc < 0)
         return rc;
     for (size_t i = 0; i < n; i++) {
@@ -1164,6 +1166,10 @@ static int geom_make(const EvsRenderer *self, PasteGeom *g, const EvsWarp *inv, 
             cubic_block(W, H, u, v, &g->blk[2 * k], &g->blk[2 * k + 1], g->wxy + 8 * k,
                         g->wxy + 8 * k + 4);
         }
+    int rc = g->plan ? evs__membrane_plan_set(g->plan, bw, bh, g->core)
+                     : evs__membrane_plan_new(&g->plan, bw, bh, g->core);
+    if (rc < 0)
+        return rc;
     g->bx0 = bx0, g->by0 = by0, g->bw = bw, g->bh = bh, g->fw = fw, g->fh = fh;
     g->made = 1;
     return 0;
