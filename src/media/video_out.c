@@ -106,16 +106,19 @@ static int open_video(EvsVideoWriter *w)
     char crf[16];
     snprintf(crf, sizeof(crf), "%d", w->o.crf);
     av_opt_set(e->priv_data, "crf", crf, 0);
-    /* ultrafast with CABAC and the deblocking filter put back: the whole
-     * frame moves with the carrier head, and encoding it at veryfast was
-     * about 40 % of a 30-s synthesis' CPU. On that clip at CRF 18 it cost
-     * 1.5 CPU s less than veryfast, with 1.8 dB more PSNR in the mouth
-     * against a CRF-1 encode (40.1 against 38.3 dB) for a 2.9 times larger
-     * file, about 1 Mbit/s (docs/benchmarks/synth.md). EVS_X264_PRESET and
-     * EVS_X264_PARAMS override both for such measurements. */
+    /* ultrafast with the deblocking filter put back: the whole frame moves
+     * with the carrier head, and encoding it at veryfast was about 40 % of
+     * a 30-s synthesis' CPU. On that clip at CRF 18 it cost 1.5 CPU s less
+     * than veryfast, with 1.8 dB more PSNR in the mouth against a CRF-1
+     * encode (40.1 against 38.3 dB), about 1.1 Mbit/s. CAVLC, not CABAC:
+     * ultrafast makes no rate-distortion choices, so the entropy coder
+     * leaves every decoded pixel as it is, and CAVLC cost 0.18 CPU s less
+     * on that clip for an 8 % larger file (docs/benchmarks/synth.md).
+     * EVS_X264_PRESET and EVS_X264_PARAMS override both for such
+     * measurements. */
     const char *preset = getenv("EVS_X264_PRESET"), *params = getenv("EVS_X264_PARAMS");
     av_opt_set(e->priv_data, "preset", preset && *preset ? preset : "ultrafast", 0);
-    av_opt_set(e->priv_data, "x264-params", params ? params : "cabac=1:deblock=1,0,0", 0);
+    av_opt_set(e->priv_data, "x264-params", params ? params : "cabac=0:deblock=1,0,0", 0);
     int rc = avcodec_open2(e, c, NULL);
     if (rc < 0)
         return fail_av(w, rc, "cannot open the H.264 encoder");
