@@ -547,6 +547,58 @@ static void test_changed_rect(void)
     evs_image_free(&f);
 }
 
+/* Frames over keyed pictures (evs_video_writer_add_frame_over): three
+ * random backgrounds taken in turn, each frame one of them with a new
+ * rectangle (odd corners) drawn in, give the same file as whole frames;
+ * declaring too small a rectangle does not. */
+static void test_frame_over(void)
+{
+    enum { RW = 64, RH = 48, RN = 15, NB = 3 };
+    const int rx = 13, ry = 9, rw = 27, rh = 21;
+    EvsImage *bg[NB] = {NULL}, *f = NULL;
+    int ok = evs_image_alloc(&f, RW, RH, EVS_PIX_RGB24) == 0;
+    rng_state = 0x9E3779B97F4A7C15ull;
+    for (int b = 0; b < NB; b++) {
+        ok = ok && evs_image_alloc(&bg[b], RW, RH, EVS_PIX_RGB24) == 0;
+        for (int y = 0; ok && y < RH; y++)
+            for (int x = 0; x < 3 * RW; x++)
+                EVS_IMG_ROW(bg[b], y)[x] = (uint8_t)(rng() & 255);
+    }
+    EVS_CHECK(ok);
+    char *bytes[3] = {0};
+    size_t size[3] = {0};
+    for (int mode = 0; ok && mode < 3; mode++) {
+        char name[32];
+        snprintf(name, sizeof(name), "over%d.mp4", mode);
+        EvsWriterOpts o = {.width = RW, .height = RH, .fps_num = 25, .fps_den = 1, .crf = 18};
+        EvsVideoWriter *w = NULL;
+        EVS_CHECK(evs_video_writer_new(&w, tmp(name), &o) == 0);
+        rng_state = 0x2545F4914F6CDD1Dull;
+        for (int i = 0; w && i < RN; i++) {
+            int b = i % NB;
+            for (int y = 0; y < RH; y++)
+                memcpy(EVS_IMG_ROW(f, y), EVS_IMG_ROW(bg[b], y), 3 * RW);
+            for (int y = ry; y < ry + rh; y++)
+                for (int x = 3 * rx; x < 3 * (rx + rw); x++)
+                    EVS_IMG_ROW(f, y)[x] = (uint8_t)(rng() & 255);
+            int rc = mode == 0 ? evs_video_writer_add_frame(w, f)
+                     : mode == 1
+                         ? evs_video_writer_add_frame_over(w, f, 10 + b, rx, ry, rw, rh)
+                         : evs_video_writer_add_frame_over(w, f, 10 + b, rx, ry, rw - 2, rh);
+            EVS_CHECK(rc == 0);
+        }
+        EVS_CHECK(evs_video_writer_finish(&w) == 0);
+        EVS_CHECK(evs_file_load(&bytes[mode], &size[mode], tmp(name), "test") == 0);
+    }
+    EVS_CHECK(bytes[0] && bytes[1] && size[0] == size[1] && !memcmp(bytes[0], bytes[1], size[0]));
+    EVS_CHECK(bytes[2] && (size[0] != size[2] || memcmp(bytes[0], bytes[2], size[0])));
+    for (int k = 0; k < 3; k++)
+        free(bytes[k]);
+    for (int b = 0; b < NB; b++)
+        evs_image_free(&bg[b]);
+    evs_image_free(&f);
+}
+
 int main(void)
 {
     snprintf(tmpdir, sizeof(tmpdir), "/tmp/evs_test_media_XXXXXX");
@@ -562,6 +614,7 @@ int main(void)
     test_grid();
     test_vfr();
     test_changed_rect();
+    test_frame_over();
     nftw(tmpdir, rm_one, 16, FTW_DEPTH | FTW_PHYS);
     return EVS_CHECK_DONE();
 }

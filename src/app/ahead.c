@@ -23,7 +23,9 @@ struct EvsRenderAhead {
     EvsSynthPlan *plan; /* planned here, just ahead of rendering */
     int nframes;
     EvsImage *canon[SLOTS], *frame[SLOTS];
-    int source[SLOTS]; /* evs_synth_frame_source of the face in canon[] */
+    int source[SLOTS];  /* evs_synth_frame_source of the face in canon[] */
+    int key[SLOTS];     /* the carrier frame under frame[], or -1 */
+    int rect[SLOTS][4]; /* where frame[] differs from it (x, y, w, h) */
     pthread_mutex_t mu;
     pthread_cond_t cv;
     pthread_t th, tp;
@@ -98,6 +100,13 @@ static void *paste_main(void *arg)
             ahead_fail(a, rc);
             break;
         }
+        int *r = a->rect[k];
+        a->key[k] = a->source[k];
+        if (a->key[k] >= 0)
+            evs_renderer_carrier_rect(evs_synth_renderer(a->s), a->key[k], &r[0], &r[1], &r[2],
+                                      &r[3]);
+        else
+            evs_renderer_frame_rect(evs_synth_renderer(a->s), &r[0], &r[1], &r[2], &r[3]);
         pthread_mutex_lock(&a->mu);
         a->pasted = f + 1;
         pthread_cond_broadcast(&a->cv);
@@ -176,6 +185,13 @@ int evs__ahead_get(EvsRenderAhead *self, int f, const EvsImage **frame)
         return evs_error_restore(&a->err, rc);
     *frame = a->frame[f % SLOTS];
     return 0;
+}
+
+void evs__ahead_changed(const EvsRenderAhead *self, int f, int *key, int *x, int *y, int *w, int *h)
+{
+    const int *r = self->rect[f % SLOTS];
+    *key = self->key[f % SLOTS];
+    *x = r[0], *y = r[1], *w = r[2], *h = r[3];
 }
 
 void evs__ahead_release(EvsRenderAhead *self, int f)

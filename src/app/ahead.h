@@ -30,6 +30,12 @@ int evs__ahead_new(EvsRenderAhead **out, EvsSynth *synth, const EvsModel *model,
  *  asked for). @return 0, or the render thread's error, its message
  *  recorded in this thread. */
 int evs__ahead_get(EvsRenderAhead *self, int f, const EvsImage **frame);
+/** What frame @p f (between get and release) is drawn over: *key the
+ *  carrier frame (evs_video_writer_add_frame_over's key), or -1 for the
+ *  still source frame, and the rectangle outside which it is that picture
+ *  unchanged. */
+void evs__ahead_changed(const EvsRenderAhead *self, int f, int *key, int *x, int *y, int *w,
+                        int *h);
 /** The caller is done with frame @p f. */
 void evs__ahead_release(EvsRenderAhead *self, int f);
 /** Stop the thread (if running), join it and free; sets *self to NULL. */

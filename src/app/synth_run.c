@@ -316,10 +316,6 @@ static int run_one(const EvsSynthOpts *o, const EvsModel *m, EvsSynth *s, double
      * one encodes them */
     if (!o->onto && (rc = evs__ahead_new(&ahead, s, m, plan)) < 0)
         goto end;
-    /* without --onto consecutive frames differ only where the face goes */
-    int fx = 0, fy = 0, fw = -1, fh = -1;
-    if (ahead)
-        evs_renderer_frame_rect(evs_synth_renderer(s), &fx, &fy, &fw, &fh);
     bar = evs_progress_new("synth", nframes);
     for (int f = 0; f < nframes; f++) {
         const EvsImage *out = NULL;
@@ -353,9 +349,19 @@ static int run_one(const EvsSynthOpts *o, const EvsModel *m, EvsSynth *s, double
                 goto end;
             out = vf; /* owned by the reader */
         }
-        if (w && (rc = ahead && f > 0 ? evs_video_writer_add_frame_changed(w, out, fx, fy, fw, fh)
-                                      : evs_video_writer_add_frame(w, out)) < 0)
+        if (w && ahead) {
+            /* without --onto a frame differs from its carrier frame (or the
+             * still frame) only where the mouth (the face) goes */
+            int key, fx, fy, fw, fh;
+            evs__ahead_changed(ahead, f, &key, &fx, &fy, &fw, &fh);
+            rc = key >= 0 ? evs_video_writer_add_frame_over(w, out, key, fx, fy, fw, fh)
+                 : f > 0  ? evs_video_writer_add_frame_changed(w, out, fx, fy, fw, fh)
+                          : evs_video_writer_add_frame(w, out);
+            if (rc < 0)
+                goto end;
+        } else if (w && (rc = evs_video_writer_add_frame(w, out)) < 0) {
             goto end;
+        }
         if (o->frames_dir) {
             char path[8192];
             snprintf(path, sizeof(path), "%s/frame%05d.png", evs_outdir_path(fd), f);

@@ -134,6 +134,14 @@ int evs_video_writer_add_frame(EvsVideoWriter *self, const EvsImage *frame);
  *  only that part is converted to YUV. Same output as add_frame. */
 int evs_video_writer_add_frame_changed(EvsVideoWriter *self, const EvsImage *frame, int x, int y,
                                        int w, int h);
+/** evs_video_writer_add_frame for a frame that equals picture @p key (>= 0;
+ *  the caller promises that one key always means one picture) outside the
+ *  rectangle (x, y, w, h): the YUV of the first frame of each key is kept,
+ *  and a later frame of that key has only the rectangle converted (a
+ *  synthesised frame is a carrier frame with the mouth pasted in). Same
+ *  output as add_frame. @return 0 or a negative code */
+int evs_video_writer_add_frame_over(EvsVideoWriter *self, const EvsImage *frame, int key, int x,
+                                    int y, int w, int h);
 /** Append interleaved float audio (audio_channels per sample), in pieces of
  *  any size at any time before finish; sample k plays at k / audio_rate.
  *  Audio is encoded only up to the current video time, so the file comes

@@ -38,6 +38,11 @@ struct EvsVideoWriter {
      * RGB path), so a frame that changed only inside a rectangle needs
      * only that converted */
     const uint8_t *yuv_of;
+    /* the YUV (3 planes, packed) of each keyed picture
+     * (evs_video_writer_add_frame_over), made from its first frame */
+    uint8_t **base;
+    int nbase;
+    size_t base_bytes;
     /* AAC on its own thread: FFmpeg's encoder costs about as much CPU as
      * x264's frame submission, and on the encoding thread it held the whole
      * run back (docs/benchmarks/synth.md). mu guards the PCM buffer, the
@@ -384,6 +389,84 @@ EVS_CLONES_VECTORISE static void rgb_to_yuv420(const EvsImage *src, AVFrame *dst
     }
 }
 
+/* Send the converted frame to the encoder, and the audio up to its time. */
+static int submit(EvsVideoWriter *w)
+{
+    int rc;
+    w->vframe->pts = w->nframes++;
+    if ((rc = avcodec_send_frame(w->venc, w->vframe)) < 0)
+        return fail_av(w, rc, "video encoder error");
+    if ((rc = drain(w, w->venc, w->vst)) < 0)
+        return rc;
+    if (w->athread)
+        audio_until(w, video_time_in_samples(w, w->nframes));
+    else if (w->aenc)
+        rc = pump_audio(w, video_time_in_samples(w, w->nframes));
+    return rc;
+}
+
+/* Copy the vframe's planes to or from a packed buffer. */
+static void planes_copy(EvsVideoWriter *w, uint8_t *buf, int to_buf)
+{
+    for (int p = 0; p < 3; p++) {
+        int pw = p ? (w->o.width + 1) / 2 : w->o.width,
+            ph = p ? (w->o.height + 1) / 2 : w->o.height;
+        for (int y = 0; y < ph; y++) {
+            uint8_t *row = w->vframe->data[p] + (size_t)y * w->vframe->linesize[p];
+            if (to_buf)
+                memcpy(buf, row, (size_t)pw);
+            else
+                memcpy(row, buf, (size_t)pw);
+            buf += pw;
+        }
+    }
+}
+
+/* Pictures kept for evs_video_writer_add_frame_over (a GRID carrier: 75,
+ * 12 MB); keys beyond are converted whole. */
+#define BASE_KEYS 1024
+#define BASE_BYTES ((size_t)128 << 20)
+
+int evs_video_writer_add_frame_over(EvsVideoWriter *self, const EvsImage *frame, int key, int x,
+                                    int y, int cw, int ch)
+{
+    EvsVideoWriter *w = self;
+    int W = w->o.width, H = w->o.height, rc;
+    size_t bytes = (size_t)W * H + 2 * (size_t)((W + 1) / 2) * ((H + 1) / 2);
+    if (key < 0 || key >= BASE_KEYS || frame->fmt != EVS_PIX_RGB24 || frame->width != W ||
+        frame->height != H || getenv("EVS_SWSCALE"))
+        return evs_video_writer_add_frame(w, frame);
+    if (key >= w->nbase) {
+        uint8_t **nb = realloc(w->base, sizeof(uint8_t *) * (size_t)(key + 1));
+        if (!nb)
+            return evs_fail(EVS_ERR_NOMEM, "media", "out of memory");
+        memset(nb + w->nbase, 0, sizeof(uint8_t *) * (size_t)(key + 1 - w->nbase));
+        w->base = nb, w->nbase = key + 1;
+    }
+    if (!w->base[key]) {
+        /* the first frame of a key: converted whole, and kept */
+        if ((rc = evs_video_writer_add_frame(w, frame)) < 0)
+            return rc;
+        if (w->base_bytes + bytes <= BASE_BYTES && (w->base[key] = malloc(bytes))) {
+            planes_copy(w, w->base[key], 1);
+            w->base_bytes += bytes;
+        }
+        return 0;
+    }
+    if ((rc = av_frame_make_writable(w->vframe)) < 0)
+        return fail_av(w, rc, "frame buffer");
+    planes_copy(w, w->base[key], 0);
+    /* the rectangle, widened to whole 2x2 chroma blocks */
+    int x0 = x < 0 ? 0 : x & ~1, y0 = y < 0 ? 0 : y & ~1;
+    int x1 = x + cw > W ? W : x + cw, y1 = y + ch > H ? H : y + ch;
+    x1 += x1 & 1, y1 += y1 & 1;
+    x1 = x1 > W ? W : x1, y1 = y1 > H ? H : y1;
+    if (x1 > x0 && y1 > y0)
+        rgb_to_yuv420(frame, w->vframe, x0, y0, x1, y1);
+    w->yuv_of = w->vframe->data[0];
+    return submit(w);
+}
+
 int evs_video_writer_add_frame(EvsVideoWriter *self, const EvsImage *frame)
 {
     return evs_video_writer_add_frame_changed(self, frame, 0, 0, -1, -1);
@@ -447,17 +530,7 @@ int evs_video_writer_add_frame_changed(EvsVideoWriter *self, const EvsImage *fra
     int sl[4] = {(int)w->scratch_stride};
     sws_scale(w->sws, sp, sl, 0, src->height, w->vframe->data, w->vframe->linesize);
 encode:
-    w->vframe->pts = w->nframes++;
-    if ((rc = avcodec_send_frame(w->venc, w->vframe)) < 0) {
-        rc = fail_av(w, rc, "video encoder error");
-        goto end;
-    }
-    if ((rc = drain(w, w->venc, w->vst)) < 0)
-        goto end;
-    if (w->athread)
-        audio_until(w, video_time_in_samples(w, w->nframes));
-    else if (w->aenc)
-        rc = pump_audio(w, video_time_in_samples(w, w->nframes));
+    rc = submit(w);
 end:
     evs_image_free(&tmp);
     return rc;
@@ -597,6 +670,9 @@ void evs_video_writer_free(EvsVideoWriter **self)
     evs_atomic_abort(&w->atomic);
     free(w->pcm);
     free(w->scratch);
+    for (int k = 0; k < w->nbase; k++)
+        free(w->base[k]);
+    free(w->base);
     free(w->path);
     free(w);
     *self = NULL;

@@ -154,6 +154,11 @@ int evs_renderer_onto(EvsRenderer *self, EvsImage *frame, const EvsImage *canon,
  *  @param frame RGB24 of src_width x src_height, overwritten
  *  @return 0 or a negative code. */
 int evs_renderer_carrier(EvsRenderer *self, EvsImage *frame, const EvsImage *canon, int k);
+/** The rectangle outside which evs_renderer_carrier's frames of carrier
+ *  frame @p k are that carrier frame as stored: the box of its mouth paste,
+ *  or the whole frame (before its first paste, or with a paste that is not
+ *  the gradient-domain one). Call where the pastes are made. */
+void evs_renderer_carrier_rect(const EvsRenderer *self, int k, int *x, int *y, int *w, int *h);
 /** Free; sets *self to NULL. */
 void evs_renderer_free(EvsRenderer **self);
 

@@ -1273,6 +1273,17 @@ int evs_renderer_onto(EvsRenderer *self, EvsImage *frame, const EvsImage *canon,
 /* Carrier frames kept decoded for at most this many bytes. */
 #define CARRIER_CACHE_BYTES ((size_t)128 << 20)
 
+void evs_renderer_carrier_rect(const EvsRenderer *self, int k, int *x, int *y, int *w, int *h)
+{
+    const PasteGeom *g =
+        self->car_geom && k >= 0 && k < self->m->ncarrier ? &self->car_geom[k] : NULL;
+    if (g && g->made && self->o.seamless) {
+        *x = g->bx0, *y = g->by0, *w = g->bw, *h = g->bh;
+        return;
+    }
+    *x = *y = 0, *w = self->m->src_width, *h = self->m->src_height;
+}
+
 int evs_renderer_carrier(EvsRenderer *self, EvsImage *frame, const EvsImage *canon, int k)
 {
     const EvsModel *m = self->m;
