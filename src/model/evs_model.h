@@ -144,6 +144,10 @@ typedef struct EvsModel {
      * optional section AVIS, written when the corpus had audio and labels */
     unsigned char *avis;
     size_t navis;
+    /* the mapped model file the samples' packets point into (evs_model_load
+     * keeps it rather than copying them), or NULL */
+    const void *map;
+    size_t map_len;
 } EvsModel;
 
 /** Read a model file. Refuses a truncated file, a bad section CRC, a newer

@@ -52,6 +52,7 @@ void evs_model_free(EvsModel **self)
     evs_samples_free(&m->samples);
     evs_samples_free(&m->carrier);
     free(m->carrier_frame);
+    evs_file_unmap(m->map, m->map_len);
     free(m);
     *self = NULL;
 }

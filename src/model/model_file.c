@@ -328,6 +328,7 @@ typedef struct Cur {
     size_t n, off;
     const char *name; /* file, for messages */
     char tag[5];      /* current section */
+    int borrow;       /* the bytes outlive the model: packets may point into them */
 } Cur;
 
 #define TRUNC(c)                                                                                   \
@@ -617,6 +618,13 @@ static int read_samples(Cur *c, EvsSampleSet **out)
     q->size = (size_t)q->off[n];
     if ((rc = need(c, q->size, 1)) < 0)
         return rc;
+    if (c->borrow) {
+        /* 90 % of a model; copying it cost a tenth of a short synthesis */
+        q->data = (uint8_t *)(c->p + c->off);
+        q->data_borrowed = 1;
+        c->off += q->size;
+        return 0;
+    }
     if (!(q->data = malloc(q->size + 1)))
         return evs_fail(EVS_ERR_NOMEM, "model", "%s: out of memory", c->name);
     get_bytes(c, q->data, q->size);
@@ -641,9 +649,9 @@ enum { S_GEOM, S_MASK, S_BKGD, S_FRAM, S_SEGM, S_UNIT, S_CLIP, S_PHON, S_VISM, S
 static const char *const required[S_N] = {"GEOM", "MASK", "BKGD", "FRAM", "SEGM",
                                           "UNIT", "CLIP", "PHON", "VISM", "SMPL"};
 
-static int parse(const uint8_t *p, size_t size, const char *name, EvsModel *m)
+static int parse(const uint8_t *p, size_t size, const char *name, EvsModel *m, int borrow)
 {
-    Cur c = {.p = p, .n = size, .name = name};
+    Cur c = {.p = p, .n = size, .name = name, .borrow = borrow};
     int rc, seen[S_N] = {0}, nreg = 0, ended = 0;
     size_t mlen = size < 8 ? size : 8;
     if (memcmp(p, MAGIC, mlen) || size == 0)
@@ -771,13 +779,15 @@ static int parse(const uint8_t *p, size_t size, const char *name, EvsModel *m)
     return evs_model_validate(m, name);
 }
 
-int evs_model_load_buffer(EvsModel **out, const void *data, size_t size, const char *name)
+/* evs_model_load_buffer; with @p borrow the samples' packets point into
+ * @p data, which must outlive the model. */
+static int load_buffer(EvsModel **out, const void *data, size_t size, const char *name, int borrow)
 {
     *out = NULL;
     EvsModel *m = calloc(1, sizeof(*m));
     if (!m)
         return evs_fail(EVS_ERR_NOMEM, "model", "out of memory");
-    int rc = parse(data, size, name, m);
+    int rc = parse(data, size, name, m, borrow);
     if (rc < 0) {
         /* Counts may not match what was allocated when parsing stopped early. */
         if (!m->regions)
@@ -795,6 +805,11 @@ int evs_model_load_buffer(EvsModel **out, const void *data, size_t size, const c
     return 0;
 }
 
+int evs_model_load_buffer(EvsModel **out, const void *data, size_t size, const char *name)
+{
+    return load_buffer(out, data, size, name, 0);
+}
+
 int evs_model_load(EvsModel **out, const char *path)
 {
     char *data = NULL;
@@ -805,9 +820,14 @@ int evs_model_load(EvsModel **out, const char *path)
     const void *map;
     size_t len;
     if (evs_file_map(&map, &len, path) == 0) {
-        int rc = evs_model_load_buffer(out, map, len, path);
-        evs_file_unmap(map, len);
-        return rc;
+        /* the model keeps the map: its samples are read from it */
+        int rc = load_buffer(out, map, len, path, 1);
+        if (rc < 0) {
+            evs_file_unmap(map, len);
+            return rc;
+        }
+        (*out)->map = map, (*out)->map_len = len;
+        return 0;
     }
     int rc = evs_file_load(&data, &size, path, "model");
     if (rc < 0)

@@ -17,7 +17,8 @@ struct EvsSampleSet {
     size_t nextra;
     uint64_t *off; /* n + 1 */
     uint8_t *data;
-    size_t size; /* = off[n] */
+    size_t size;       /* = off[n] */
+    int data_borrowed; /* data points into the model's mapped file */
     /* decoding, behind the lock */
     pthread_mutex_t mu;
     int mu_init;

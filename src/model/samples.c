@@ -28,7 +28,8 @@ void evs__samples_clear(EvsSampleSet *s)
     evs_frame_decoder_free(&s->dec);
     free(s->extra);
     free(s->off);
-    free(s->data);
+    if (!s->data_borrowed)
+        free(s->data);
     free(s->cache);
     free(s->cache_key);
     if (s->mu_init)
