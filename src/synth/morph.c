@@ -210,8 +210,13 @@ int evs_morph_moved(EvsMorph *self, EvsImage *out, const EvsImage *a, const EvsI
                     mx[x] = px, my[x] = py;
             }
         }
-        if ((rc = evs_image_remap(pass ? m->wb : m->wa, pass ? b : a, m->mx, m->my)) < 0)
+        /* one sample alone goes straight to out (what the blend gives) */
+        const EvsImage *src = pass ? b : a;
+        EvsImage *dst = (wb == 0 || wb == 1) && out != a && out != b ? out : pass ? m->wb : m->wa;
+        if ((rc = evs_image_remap(dst, src, m->mx, m->my)) < 0)
             return rc;
+        if (dst == out)
+            return 0;
     }
     for (int y = 0; y < H; y++) {
         const float *pa = (const float *)EVS_IMG_ROW(m->wa, y);
