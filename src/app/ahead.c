@@ -1,13 +1,11 @@
 /* Render-ahead threads for the synthesis run (paper II-C rendering, ahead
- * of the H.264 encoder): one thread plans and draws each frame's region
- * textures from the real samples, a second composes them into the
- * canonical face and pastes it into its full frame (the carrier's mouth
- * paste: the warp, the membrane solve), and the caller encodes. The stages
- * share only the finished textures and frames, each in a ring of slots, so
- * on two cores the three (and x264's own threads) keep both busy: with the
- * paste on the drawing thread, that thread alone took two thirds of a
- * 30-s run's CPU and set its wall time (docs/benchmarks/synth.md). With the
- * eigenspace rendering the first thread draws the whole canonical face. */
+ * of the H.264 encoder): one thread plans and draws each canonical face,
+ * a second pastes it into its full frame (the carrier's mouth paste: the
+ * warp, the membrane solve), and the caller encodes. The stages share
+ * only the finished canonical faces and frames, each in a ring of slots,
+ * so on two cores the three (and x264's own threads) keep both busy: with
+ * the paste on the drawing thread, that thread alone took two thirds of a
+ * 30-s run's CPU and set its wall time (docs/benchmarks/synth.md). */
 #include "ahead.h"
 
 #include <pthread.h>
@@ -23,13 +21,11 @@
 struct EvsRenderAhead {
     EvsSynth *s;
     EvsSynthPlan *plan; /* planned here, just ahead of rendering */
-    int nframes, nregions;
-    int textures; /* the draw thread hands over textures (real samples), not faces */
-    float **tex[SLOTS];
-    EvsImage *canon[SLOTS], *frame[SLOTS]; /* with textures, canon[0] is the paste thread's */
-    int source[SLOTS];                     /* evs_synth_frame_source of the face in canon[] */
-    int key[SLOTS];                        /* the carrier frame under frame[], or -1 */
-    int rect[SLOTS][4];                    /* where frame[] differs from it (x, y, w, h) */
+    int nframes;
+    EvsImage *canon[SLOTS], *frame[SLOTS];
+    int source[SLOTS];  /* evs_synth_frame_source of the face in canon[] */
+    int key[SLOTS];     /* the carrier frame under frame[], or -1 */
+    int rect[SLOTS][4]; /* where frame[] differs from it (x, y, w, h) */
     pthread_mutex_t mu;
     pthread_cond_t cv;
     pthread_t th, tp;
@@ -53,13 +49,13 @@ static void ahead_fail(EvsRenderAhead *a, int rc)
     pthread_mutex_unlock(&a->mu);
 }
 
-/* Stage 1: plan and draw the textures (or the canonical faces). */
+/* Stage 1: plan and draw the canonical faces. */
 static void *draw_main(void *arg)
 {
     EvsRenderAhead *a = arg;
     for (int f = 0; f < a->nframes; f++) {
         pthread_mutex_lock(&a->mu);
-        /* slot f % SLOTS is free once the paste of f - SLOTS is done */
+        /* canon[f % SLOTS] is free once the paste of f - SLOTS is done */
         while (!a->stop && f - a->pasted >= SLOTS)
             pthread_cond_wait(&a->cv, &a->mu);
         int stop = a->stop;
@@ -69,8 +65,7 @@ static void *draw_main(void *arg)
         /* a no-op once frame f is planned */
         int rc = evs_synth_plan_advance(a->s, a->plan, f);
         if (rc >= 0)
-            rc = a->textures ? evs_synth_render_textures(a->s, a->tex[f % SLOTS], a->plan, f)
-                             : evs_synth_render(a->s, a->canon[f % SLOTS], a->plan, f);
+            rc = evs_synth_render(a->s, a->canon[f % SLOTS], a->plan, f);
         if (rc >= 0)
             rc = evs_synth_frame_source(a->s, a->plan, f, &a->source[f % SLOTS]);
         if (rc < 0) {
@@ -85,7 +80,7 @@ static void *draw_main(void *arg)
     return NULL;
 }
 
-/* Stage 2: compose each face (from textures) and paste it into its frame. */
+/* Stage 2: paste each face into its frame. */
 static void *paste_main(void *arg)
 {
     EvsRenderAhead *a = arg;
@@ -98,14 +93,9 @@ static void *paste_main(void *arg)
         pthread_mutex_unlock(&a->mu);
         if (stop)
             break;
-        int k = f % SLOTS, rc = 0;
-        const EvsImage *canon = a->canon[a->textures ? 0 : k];
-        if (a->textures)
-            rc = evs_renderer_face_textures(evs_synth_renderer(a->s), a->canon[0],
-                                            (const float *const *)a->tex[k]);
+        int k = f % SLOTS;
         /* from its second use a buffer holds a frame: only the face changes */
-        if (rc >= 0)
-            rc = evs_synth_frame_paste(a->s, a->frame[k], a->source[k], canon, f >= SLOTS);
+        int rc = evs_synth_frame_paste(a->s, a->frame[k], a->source[k], a->canon[k], f >= SLOTS);
         if (rc < 0) {
             ahead_fail(a, rc);
             break;
@@ -145,9 +135,6 @@ void evs__ahead_free(EvsRenderAhead **self)
     for (int k = 0; k < SLOTS; k++) {
         evs_image_free(&a->canon[k]);
         evs_image_free(&a->frame[k]);
-        for (int r = 0; a->tex[k] && r < a->nregions; r++)
-            free(a->tex[k][r]);
-        free(a->tex[k]);
     }
     free(a);
     *self = NULL;
@@ -165,26 +152,10 @@ int evs__ahead_new(EvsRenderAhead **out, EvsSynth *synth, const EvsModel *m, Evs
     a->s = synth;
     a->plan = plan;
     a->nframes = plan->nframes;
-    a->nregions = m->nregions;
-    a->textures = evs_synth_real_pixels(synth);
-    for (int k = 0; k < SLOTS; k++) {
-        if ((k == 0 || !a->textures) &&
-            (rc = evs_image_alloc(&a->canon[k], m->width, m->height, EVS_PIX_RGBF)) < 0)
+    for (int k = 0; k < SLOTS; k++)
+        if ((rc = evs_image_alloc(&a->canon[k], m->width, m->height, EVS_PIX_RGBF)) < 0 ||
+            (rc = evs_image_alloc(&a->frame[k], m->src_width, m->src_height, EVS_PIX_RGB24)) < 0)
             goto end;
-        if ((rc = evs_image_alloc(&a->frame[k], m->src_width, m->src_height, EVS_PIX_RGB24)) < 0)
-            goto end;
-        if (!a->textures)
-            continue;
-        if (!(a->tex[k] = calloc((size_t)m->nregions, sizeof(float *)))) {
-            rc = evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
-            goto end;
-        }
-        for (int r = 0; r < m->nregions; r++)
-            if (!(a->tex[k][r] = malloc(sizeof(float) * ((size_t)m->regions[r].dim + 1)))) {
-                rc = evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
-                goto end;
-            }
-    }
     if ((rc = pthread_create(&a->th, NULL, draw_main, a)) != 0) {
         rc = evs_fail(EVS_ERROR(rc), "synth", "cannot start the render thread");
         goto end;

@@ -1,9 +1,7 @@
 /* Private to the app family: frames rendered ahead on two threads, one
- * drawing the region textures from the real samples
- * (evs_synth_render_textures; the whole canonical face with the eigenspace
- * rendering), one composing and pasting them into their frames
- * (evs_renderer_face_textures, evs_synth_frame_paste), so that drawing,
- * pasting and encoding each get a core (docs/benchmarks/synth.md).
+ * drawing the canonical faces (evs_synth_render), one pasting them into
+ * their frames (evs_synth_frame_paste), so that drawing, pasting and
+ * encoding each get a core (docs/benchmarks/synth.md).
  *
  *   EvsRenderAhead *ah = NULL;
  *   evs__ahead_new(&ah, synth, model, plan);

@@ -299,17 +299,6 @@ const float *evs_synth_coeffs(const EvsSynth *self, int r);
 /** Draw frame @p f of a plan in the canonical face frame.
  *  @param canon RGBF of the model's canonical size @return 0 or a negative code. */
 int evs_synth_render(EvsSynth *self, EvsImage *canon, const EvsSynthPlan *plan, int f);
-/** With real samples (not eigen_render), evs_synth_render in two steps:
- *  the regions' textures of frame @p f (evs_synth_render_region of each),
- *  then evs_renderer_face_textures of the synthesiser's renderer. The first
- *  uses no renderer state, so a pipeline may compose and paste frame f on
- *  another thread while it draws the next frames' textures.
- *  @param tex one buffer of 3 npix floats per region
- *  @return 0, EVS_ERR_UNSUPPORTED with eigen_render, or a negative code. */
-int evs_synth_render_textures(EvsSynth *self, float *const *tex, const EvsSynthPlan *plan, int f);
-/** @return 1 when frames are drawn from real samples (evs_synth_render_textures
- *  works), 0 with eigen_render. */
-int evs_synth_real_pixels(const EvsSynth *self);
 /** Region @p r of frame @p f as drawn, before composition: 3 npix floats
  *  (evs_model_reconstruct_region's layout) from the real samples (morph
  *  and pixel-space appearance correction, sample.h), or U c + m with

@@ -1138,47 +1138,22 @@ int evs_synth_render_region(EvsSynth *self, float *tex, const EvsSynthPlan *plan
     return evs_model_reconstruct_region(m, tex, r, self->coef[r]);
 }
 
-static int check_frame(const EvsSynthPlan *plan, int f)
+int evs_synth_render(EvsSynth *self, EvsImage *canon, const EvsSynthPlan *plan, int f)
 {
+    const EvsModel *m = self->m;
     if (f < 0 || f >= plan->nframes)
         return evs_fail(EVS_ERR_INVAL, "synth", "frame %d outside the plan", f);
     if (f >= plan->ready)
         return evs_fail(EVS_ERR_INVAL, "synth", "frame %d is not planned yet (%d are)", f,
                         plan->ready);
-    return 0;
-}
-
-int evs_synth_real_pixels(const EvsSynth *self)
-{
-    return self->sr != NULL;
-}
-
-int evs_synth_render_textures(EvsSynth *self, float *const *tex, const EvsSynthPlan *plan, int f)
-{
-    const EvsModel *m = self->m;
-    int rc;
-    if (!self->sr)
-        return evs_fail(EVS_ERR_UNSUPPORTED, "synth", "textures: the eigenspace rendering");
-    if ((rc = check_frame(plan, f)) < 0)
-        return rc;
-    for (int r = 0; r < m->nregions; r++)
-        if ((rc = evs_sample_renderer_region(self->sr, tex[r], r, &plan->traj[r][f], plan->app[r],
-                                             plan->look)) < 0)
-            return rc;
-    return 0;
-}
-
-int evs_synth_render(EvsSynth *self, EvsImage *canon, const EvsSynthPlan *plan, int f)
-{
-    const EvsModel *m = self->m;
-    int rc;
     if (self->sr) {
-        if ((rc = evs_synth_render_textures(self, self->stex, plan, f)) < 0)
-            return rc;
+        int rc;
+        for (int r = 0; r < m->nregions; r++)
+            if ((rc = evs_sample_renderer_region(self->sr, self->stex[r], r, &plan->traj[r][f],
+                                                 plan->app[r], plan->look)) < 0)
+                return rc;
         return evs_renderer_face_textures(self->r, canon, (const float *const *)self->stex);
     }
-    if ((rc = check_frame(plan, f)) < 0)
-        return rc;
     /* a region showing one real frame (t = 0: the upper-face walk at the
      * corpus rate) has that frame's texture each time: keyed by frame */
     int64_t *keys = self->keys, *keys_b = self->keys + m->nregions;
