@@ -33,7 +33,7 @@ static int run(int argc, char **argv)
          0, 0, 0},
         {"typical", 0, EVS_OPT_DOUBLE, &o.typical, "F",
          "fraction of each phone context's units, nearest its mean mouth, that every system's "
-         "selection ranks (default 0.25; 1: all)",
+         "selection ranks (default 0.5; 1: all)",
          0.01, 1, 0},
         {"no-typical", 0, EVS_OPT_FLAG, &o.no_typical, NULL,
          "ablation: every system ranks all units of the phone context, as the paper", 0, 0, 0},

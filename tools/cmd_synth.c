@@ -166,7 +166,7 @@ static int run(int argc, char **argv)
          0.001, 1000, 0},
         {"typical", 0, EVS_OPT_DOUBLE, &sp->typical, "F",
          "unit selection ranks the fraction F of each phone context's units nearest its mean "
-         "mouth (default 0.25; 1: all)",
+         "mouth (default 0.5; 1: all)",
          0.01, 1, 0},
         {"no-typical", 0, EVS_OPT_FLAG, &sp->no_typical, NULL,
          "ablation: rank every unit of the phone context, as the paper", 0, 0, 0},

@@ -41,10 +41,11 @@
 /* Units a phone's context pool (same neighbours) needs to be used. */
 #define EVS_SYNTH_CTX_MIN 4
 /* Default emphasis of `evs synth` and `evs say`: the alpha whose mouth
- * motion (path length per second) matches the real speaker's on held-out
- * sentences, by evs eval's fit (GRID s1, 60-clip model: 0.08 on 10
- * held-out clips, 0.10 on 20; docs/EVALUATION.md). */
-#define EVS_SYNTH_ALPHA_DEFAULT 0.1
+ * motion (frame-difference energy of the mouth) matches the real speaker's
+ * on sentences held out of the model, by evs eval's fit, with typical
+ * units (GRID s1, 60-clip model, ten tuning clips: 0.2; docs/EVALUATION.md,
+ * "Typical units"). */
+#define EVS_SYNTH_ALPHA_DEFAULT 0.2
 /* Frames whose tracking residual is above this and above 3 times the
  * model's median are failed alignments and are not graph nodes (60
  * bundled GRID s1 clips: median 0.046, 99th percentile 0.115; 25 of 4500
@@ -59,7 +60,7 @@
  * that unit selection ranks by the alpha order statistic: join costs alone
  * take the least articulated units (docs/SYNTHESIS.md, "Typical units";
  * chosen on tuning clips apart from the held-out ones). */
-#define EVS_SYNTH_TYPICAL 0.25
+#define EVS_SYNTH_TYPICAL 0.5
 /* Labels longer than this are refused rather than rendered for hours. */
 #define EVS_SYNTH_MAX_SECONDS 3600.0
 

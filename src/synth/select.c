@@ -277,7 +277,7 @@ static void add_pose_term(EvsSelector *s, int i, int m)
  * unseen frame. A filter rather than a cost added to E, so that emphasis
  * still ranks by the paper's E alone: alpha 1 takes the longest path among
  * typical units, not the least typical unit. */
-static int keep_typical(EvsSelector *s, const int *ci, int mi, int m)
+static int keep_typical(EvsSelector *s, int i, const int *ci, int mi, int m)
 {
     int dim = evs_geograph_dim(s->g);
     double *dist = s->q, *sorted = s->q + m;
@@ -300,6 +300,20 @@ static int keep_typical(EvsSelector *s, const int *ci, int mi, int m)
     int keep = (int)ceil(s->typical * m);
     keep = keep < 2 ? 2 : keep > m ? m : keep;
     qsort(sorted, (size_t)m, sizeof(double), cmp_double);
+    /* typical for the head it is shown on: the pose term's penalty, on the
+     * scale of the pool's own spread, so that a small pool's typical units
+     * are not all of the wrong pose */
+    if (s->node_pose && s->pose_w > 0) {
+        double med = sorted[m / 2] > 0 ? sorted[m / 2] : 1.0;
+        double k = s->pose_w * med / (EVS_SYNTH_POSE_SCALE * EVS_SYNTH_POSE_SCALE);
+        const float *t = s->target + 2 * (size_t)i;
+        for (int j = 0; j < m; j++) {
+            const float *p = s->node_pose + 2 * (size_t)s->rk[j].node;
+            double dy = p[0] - t[0], dp = p[1] - t[1];
+            dist[j] = sorted[j] = dist[j] + k * (dy * dy + dp * dp);
+        }
+        qsort(sorted, (size_t)m, sizeof(double), cmp_double);
+    }
     double limit = sorted[keep - 1];
     int n = 0;
     for (int j = 0; j < m && n < keep; j++)
@@ -381,7 +395,7 @@ int evs_selector_next(EvsSelector *self, int *unit, double *cost)
         s->rk[m++] = (Ranked){vp[j] + vn[j], ci[j]};
     }
     if (s->typical > 0 && s->typical < 1 && m > 2)
-        m = keep_typical(s, ci, mi, m);
+        m = keep_typical(s, i, ci, mi, m);
     if (s->node_pose && s->pose_w > 0 && m > 1)
         add_pose_term(s, i, m);
     qsort(s->rk, (size_t)m, sizeof(Ranked), cmp_ranked);
