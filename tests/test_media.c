@@ -505,6 +505,16 @@ end:
     avformat_free_context(out);
 }
 
+/* Files 0 and 1 (whole frames, and the shortcut with the right rectangle)
+ * are the same bytes; file 2 (a rectangle too small) is not. Frees them. */
+static void same_then_differs(char *bytes[3], const size_t size[3])
+{
+    EVS_CHECK(bytes[0] && bytes[1] && size[0] == size[1] && !memcmp(bytes[0], bytes[1], size[0]));
+    EVS_CHECK(bytes[2] && (size[0] != size[2] || memcmp(bytes[0], bytes[2], size[0])));
+    for (int k = 0; k < 3; k++)
+        free(bytes[k]);
+}
+
 /* A frame that changes only inside a rectangle: declaring the rectangle
  * (evs_video_writer_add_frame_changed, odd corners included) gives the
  * same file as whole frames; declaring too small a one does not. */
@@ -540,10 +550,7 @@ static void test_changed_rect(void)
         EVS_CHECK(evs_video_writer_finish(&w) == 0);
         EVS_CHECK(evs_file_load(&bytes[mode], &size[mode], tmp(name), "test") == 0);
     }
-    EVS_CHECK(bytes[0] && bytes[1] && size[0] == size[1] && !memcmp(bytes[0], bytes[1], size[0]));
-    EVS_CHECK(bytes[2] && (size[0] != size[2] || memcmp(bytes[0], bytes[2], size[0])));
-    for (int k = 0; k < 3; k++)
-        free(bytes[k]);
+    same_then_differs(bytes, size);
     evs_image_free(&f);
 }
 
@@ -590,10 +597,7 @@ static void test_frame_over(void)
         EVS_CHECK(evs_video_writer_finish(&w) == 0);
         EVS_CHECK(evs_file_load(&bytes[mode], &size[mode], tmp(name), "test") == 0);
     }
-    EVS_CHECK(bytes[0] && bytes[1] && size[0] == size[1] && !memcmp(bytes[0], bytes[1], size[0]));
-    EVS_CHECK(bytes[2] && (size[0] != size[2] || memcmp(bytes[0], bytes[2], size[0])));
-    for (int k = 0; k < 3; k++)
-        free(bytes[k]);
+    same_then_differs(bytes, size);
     for (int b = 0; b < NB; b++)
         evs_image_free(&bg[b]);
     evs_image_free(&f);
