@@ -27,10 +27,12 @@ frames_of() { "$EVS" probe "$1" | awk '/^frames:/ {print $2}'; }
 # The speech is decoded once: its file is opened as often as when the
 # labels are given and the speech is only muxed.
 if command -v strace > /dev/null; then
+  # LeakSanitizer's exit check cannot trace a process strace already traces
+  nolsan="${ASAN_OPTIONS:+$ASAN_OPTIONS:}detect_leaks=0"
   "$EVS" align -q "$held" --words "$data/align/sgwj4n.align" -o "$tmp/held.tsv" 2> "$tmp/err" || die "align"
-  strace -f -e trace=openat -o "$tmp/st_lab" "$EVS" synth -q "$tmp/m.evsm" "$tmp/held.tsv" --audio "$held" \
+  ASAN_OPTIONS=$nolsan strace -f -e trace=openat -o "$tmp/st_lab" "$EVS" synth -q "$tmp/m.evsm" "$tmp/held.tsv" --audio "$held" \
     -o "$tmp/s1.mp4" 2> "$tmp/err" || die "synth LABELS --audio under strace"
-  strace -f -e trace=openat -o "$tmp/st_rec" "$EVS" synth -q "$tmp/m.evsm" --audio "$held" \
+  ASAN_OPTIONS=$nolsan strace -f -e trace=openat -o "$tmp/st_rec" "$EVS" synth -q "$tmp/m.evsm" --audio "$held" \
     -o "$tmp/s2.mp4" 2> "$tmp/err" || die "synth --audio under strace"
   n_lab=$(grep -c "\"$held\"" "$tmp/st_lab") n_rec=$(grep -c "\"$held\"" "$tmp/st_rec")
   [ "$n_lab" -ge 1 ] && [ "$n_rec" = "$n_lab" ] ||
