@@ -35,10 +35,10 @@ static int pcm_reserve(PcmBuf *b, int64_t more)
     return 0;
 }
 
-/* Push @p in (NULL to flush) through the resampler into @p b. */
-static int resample(SwrContext *swr, PcmBuf *b, const AVFrame *in)
+/* Push @p nin samples of @p in (NULL to flush) through the resampler into
+ * @p b. */
+static int resample_data(SwrContext *swr, PcmBuf *b, const uint8_t **in, int nin)
 {
-    int nin = in ? in->nb_samples : 0;
     int64_t room = swr_get_out_samples(swr, nin);
     if (room < 0)
         return evs_fail(EVS_ERR_FORMAT, "media", "resampler error");
@@ -46,12 +46,18 @@ static int resample(SwrContext *swr, PcmBuf *b, const AVFrame *in)
     if (rc < 0)
         return rc;
     uint8_t *out = (uint8_t *)(b->v + b->n * b->channels);
-    int got = swr_convert(swr, &out, (int)(room + 16),
-                          in ? (const uint8_t **)in->extended_data : NULL, nin);
+    int got = swr_convert(swr, &out, (int)(room + 16), in, in ? nin : 0);
     if (got < 0)
         return evs_fail(EVS_ERR_FORMAT, "media", "resampler error");
     b->n += got;
     return 0;
+}
+
+/* Push frame @p in (NULL to flush) through the resampler into @p b. */
+static int resample(SwrContext *swr, PcmBuf *b, const AVFrame *in)
+{
+    return in ? resample_data(swr, b, (const uint8_t **)in->extended_data, in->nb_samples)
+              : resample_data(swr, b, NULL, 0);
 }
 
 int evs_audio_load(float **pcm, int64_t *nsamples, const char *path, int rate, int channels)
@@ -271,22 +277,11 @@ int evs_audio_resample_new(float **out, int64_t *nout, const float *pcm, int64_t
     }
     /* in pieces, so that the resampler's own buffer stays small */
     for (int64_t at = 0; at < n; at += 1 << 16) {
-        int len = (int)(n - at < (1 << 16) ? n - at : 1 << 16);
-        int64_t room = swr_get_out_samples(swr, len);
-        if (room < 0 || (rc = pcm_reserve(&b, room + 16)) < 0) {
-            rc = room < 0 ? evs_fail(EVS_ERR_FORMAT, "media", "resampler error") : rc;
-            goto end;
-        }
         const uint8_t *in = (const uint8_t *)(pcm + at);
-        uint8_t *o = (uint8_t *)(b.v + b.n);
-        int got = swr_convert(swr, &o, (int)(room + 16), &in, len);
-        if (got < 0) {
-            rc = evs_fail(EVS_ERR_FORMAT, "media", "resampler error");
+        if ((rc = resample_data(swr, &b, &in, (int)(n - at < (1 << 16) ? n - at : 1 << 16))) < 0)
             goto end;
-        }
-        b.n += got;
     }
-    if ((rc = resample(swr, &b, NULL)) < 0)
+    if ((rc = resample_data(swr, &b, NULL, 0)) < 0)
         goto end;
     if (!b.v && (rc = pcm_reserve(&b, 1)) < 0)
         goto end;

@@ -389,6 +389,17 @@ EVS_CLONES_VECTORISE static void rgb_to_yuv420(const EvsImage *src, AVFrame *dst
     }
 }
 
+/* Rectangle (cx, cy, cw, ch) clipped to the W x H frame and widened to
+ * whole 2x2 chroma blocks, as [x0, x1) x [y0, y1). */
+static void chroma_rect(int W, int H, int cx, int cy, int cw, int ch, int *x0, int *y0, int *x1,
+                        int *y1)
+{
+    *x0 = cx < 0 ? 0 : cx & ~1, *y0 = cy < 0 ? 0 : cy & ~1;
+    int ex = cx + cw > W ? W : cx + cw, ey = cy + ch > H ? H : cy + ch;
+    ex += ex & 1, ey += ey & 1;
+    *x1 = ex > W ? W : ex, *y1 = ey > H ? H : ey;
+}
+
 /* Send the converted frame to the encoder, and the audio up to its time. */
 static int submit(EvsVideoWriter *w)
 {
@@ -456,11 +467,8 @@ int evs_video_writer_add_frame_over(EvsVideoWriter *self, const EvsImage *frame,
     if ((rc = av_frame_make_writable(w->vframe)) < 0)
         return fail_av(w, rc, "frame buffer");
     planes_copy(w, w->base[key], 0);
-    /* the rectangle, widened to whole 2x2 chroma blocks */
-    int x0 = x < 0 ? 0 : x & ~1, y0 = y < 0 ? 0 : y & ~1;
-    int x1 = x + cw > W ? W : x + cw, y1 = y + ch > H ? H : y + ch;
-    x1 += x1 & 1, y1 += y1 & 1;
-    x1 = x1 > W ? W : x1, y1 = y1 > H ? H : y1;
+    int x0, y0, x1, y1;
+    chroma_rect(W, H, x, y, cw, ch, &x0, &y0, &x1, &y1);
     if (x1 > x0 && y1 > y0)
         rgb_to_yuv420(frame, w->vframe, x0, y0, x1, y1);
     w->yuv_of = w->vframe->data[0];
@@ -494,13 +502,8 @@ int evs_video_writer_add_frame_changed(EvsVideoWriter *self, const EvsImage *fra
     }
     if (src->fmt == EVS_PIX_RGB24 && !getenv("EVS_SWSCALE")) {
         int W = src->width, H = src->height, x0 = 0, y0 = 0, x1 = W, y1 = H;
-        if (cw >= 0 && ch >= 0 && w->yuv_of == w->vframe->data[0]) {
-            /* widen to whole 2x2 chroma blocks */
-            x0 = cx < 0 ? 0 : cx & ~1, y0 = cy < 0 ? 0 : cy & ~1;
-            x1 = cx + cw > W ? W : cx + cw, y1 = cy + ch > H ? H : cy + ch;
-            x1 += x1 & 1, y1 += y1 & 1;
-            x1 = x1 > W ? W : x1, y1 = y1 > H ? H : y1;
-        }
+        if (cw >= 0 && ch >= 0 && w->yuv_of == w->vframe->data[0])
+            chroma_rect(W, H, cx, cy, cw, ch, &x0, &y0, &x1, &y1);
         if (x1 > x0 && y1 > y0)
             rgb_to_yuv420(src, w->vframe, x0, y0, x1, y1);
         w->yuv_of = w->vframe->data[0];

@@ -109,6 +109,7 @@ struct EvsSelector {
     const EvsGeoGraph *g;
     const int *cls, *cand_off, *cand;
     int nphones, nclasses, next, *chosen;
+    int maxc; /* the largest candidate pool of the phones */
     double alpha;
     const float *node_pose; /* yaw, pitch per node (borrowed), or NULL: no pose term */
     float *target;          /* yaw, pitch per phone */
@@ -172,6 +173,7 @@ int evs_selector_new(EvsSelector **out, const EvsGeoGraph *g, const int *cls, in
                        .cand = cand,
                        .nphones = nphones,
                        .nclasses = nclasses,
+                       .maxc = maxc,
                        .alpha = alpha,
                        .cache = cache};
     s->chosen = malloc(sizeof(int) * (size_t)(nphones + 1));
@@ -200,14 +202,9 @@ int evs_selector_set_pose(EvsSelector *self, const float *node_pose, const float
         self->node_pose = NULL;
         return 0;
     }
-    int maxc = 0;
-    for (int c = 0; c < self->nclasses; c++) {
-        int m = self->cand_off[c + 1] - self->cand_off[c];
-        maxc = m > maxc ? m : maxc;
-    }
     if (!self->target && !(self->target = malloc(sizeof(float) * 2 * (size_t)self->nphones)))
         return evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
-    if (!self->ev && !(self->ev = malloc(sizeof(double) * (size_t)(maxc + 1))))
+    if (!self->ev && !(self->ev = malloc(sizeof(double) * (size_t)(self->maxc + 1))))
         return evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
     memcpy(self->target, target, sizeof(float) * 2 * (size_t)self->nphones);
     self->node_pose = node_pose, self->pose_w = weight;
@@ -224,13 +221,8 @@ int evs_selector_set_typical(EvsSelector *self, double fraction)
     self->typical = fraction;
     if (fraction >= 1)
         return 0;
-    int maxc = 0;
-    for (int c = 0; c < self->nclasses; c++) {
-        int m = self->cand_off[c + 1] - self->cand_off[c];
-        maxc = m > maxc ? m : maxc;
-    }
     if ((!self->mu && !(self->mu = malloc(sizeof(double) * (size_t)evs_geograph_dim(self->g)))) ||
-        (!self->q && !(self->q = malloc(sizeof(double) * 2 * (size_t)(maxc + 1)))))
+        (!self->q && !(self->q = malloc(sizeof(double) * 2 * (size_t)(self->maxc + 1)))))
         return evs_fail(EVS_ERR_NOMEM, "synth", "out of memory");
     return 0;
 }
@@ -248,6 +240,14 @@ static int cmp_double(const void *a, const void *b)
     return x < y ? -1 : x > y;
 }
 
+/* |pose(node) - target of phone i|^2, in squared degrees */
+static double pose_dist2(const EvsSelector *s, int i, int node)
+{
+    const float *p = s->node_pose + 2 * (size_t)node, *t = s->target + 2 * (size_t)i;
+    double dy = p[0] - t[0], dp = p[1] - t[1];
+    return dy * dy + dp * dp;
+}
+
 /* E(c) += w median(E) (|pose(c) - target| / EVS_SYNTH_POSE_SCALE)^2: a
  * candidate EVS_SYNTH_POSE_SCALE degrees off the target pose costs w times
  * the phone's typical join, whatever the scale of the model's mouth
@@ -260,13 +260,9 @@ static void add_pose_term(EvsSelector *s, int i, int m)
     double med = s->ev[m / 2];
     if (!(med > 0))
         med = s->ev[m - 1] > 0 ? s->ev[m - 1] : 1.0;
-    const float *t = s->target + 2 * (size_t)i;
     double k = s->pose_w * med / (EVS_SYNTH_POSE_SCALE * EVS_SYNTH_POSE_SCALE);
-    for (int j = 0; j < m; j++) {
-        const float *p = s->node_pose + 2 * (size_t)s->rk[j].node;
-        double dy = p[0] - t[0], dp = p[1] - t[1];
-        s->rk[j].e += k * (dy * dy + dp * dp);
-    }
+    for (int j = 0; j < m; j++)
+        s->rk[j].e += k * pose_dist2(s, i, s->rk[j].node);
 }
 
 /* Keeps of the m ranked candidates the ceil(typical m) (at least 2) nearest
@@ -306,12 +302,8 @@ static int keep_typical(EvsSelector *s, int i, const int *ci, int mi, int m)
     if (s->node_pose && s->pose_w > 0) {
         double med = sorted[m / 2] > 0 ? sorted[m / 2] : 1.0;
         double k = s->pose_w * med / (EVS_SYNTH_POSE_SCALE * EVS_SYNTH_POSE_SCALE);
-        const float *t = s->target + 2 * (size_t)i;
-        for (int j = 0; j < m; j++) {
-            const float *p = s->node_pose + 2 * (size_t)s->rk[j].node;
-            double dy = p[0] - t[0], dp = p[1] - t[1];
-            dist[j] = sorted[j] = dist[j] + k * (dy * dy + dp * dp);
-        }
+        for (int j = 0; j < m; j++)
+            dist[j] = sorted[j] = dist[j] + k * pose_dist2(s, i, s->rk[j].node);
         qsort(sorted, (size_t)m, sizeof(double), cmp_double);
     }
     double limit = sorted[keep - 1];
@@ -405,10 +397,8 @@ int evs_selector_next(EvsSelector *self, int *unit, double *cost)
             s->sum_e += vp[j] + vn[j];
             break;
         }
-    if (s->node_pose) {
-        const float *p = s->node_pose + 2 * (size_t)s->rk[r].node, *t = s->target + 2 * (size_t)i;
-        s->sum_dpose += hypot(p[0] - t[0], p[1] - t[1]);
-    }
+    if (s->node_pose)
+        s->sum_dpose += sqrt(pose_dist2(s, i, s->rk[r].node));
     s->chosen[i] = s->rk[r].node;
     s->next = i + 1;
     *unit = s->rk[r].node;
